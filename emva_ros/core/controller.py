@@ -1,0 +1,399 @@
+"""Valve controllers: a release-catch-hold sequencer with swappable flight laws.
+
+Structure (as ros2_control's controller manager: one interface, switched between steps):
+
+* ``ValveController`` runs the sequence of Fig 1 / section 3.2: hold at a pole face,
+  release (flux driven to zero with -V_app), fly, catch on the other face, hold. It owns the
+  phase, so a law swap never loses the sequence.
+* A ``FlightLaw`` gives the catching coil's current demand during the flight:
+  ``OpenLoopLaw`` a fixed catch current after a delay (the uncontrolled baseline);
+  ``PidLaw`` (eq 28) and ``LqrLaw`` (eqs 29-30) a force from position feedback around a
+  reference transition plus a model feed-forward, turned into current by inverting the
+  magnet model. Magnets only attract: a negative force demand gives zero current.
+* A flux loop turns a current demand into a voltage: ``V = R i + beta (lambda_ref -
+  lambda) / T``, clipped to +-V_app (the driver's supply, Table 1).
+* A swap is bumpless: the new law's current demand is blended from the old one's over
+  ``blend_time``.
+
+Directions: ``d = +1`` for an opening (toward the lower face), ``-1`` for a closing.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from emva_ros.core.linear import lqr_gain
+from emva_ros.core.magnet import make_magnet
+from emva_ros.core.params import PlantParams
+from emva_ros.core.plant import Plant
+
+LAWS = ('open_loop', 'pid', 'lqr')
+PAPER_LQR_GAIN = (5230.0, 6380.0, 874.2, 829.0)  # section 5, printed
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller reads from the plant (SI)."""
+
+    t: float
+    x_a: float
+    x_v: float
+    v_a: float
+    v_v: float
+    current_upper: float
+    current_lower: float
+    flux_upper: float
+    flux_lower: float
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Tunable settings; defaults documented in config/bench.yaml."""
+
+    hold_current: float = 9.0        # A, holding at a pole face (about 1.4 x the springs)
+    catch_current: float = 32.0      # A, open-loop catch current
+    catch_delay: float = 5e-4        # s, open loop: release to catch-coil switch-on
+    landing_speed: float = 0.1       # m/s, closed loop: planned speed at the pole face
+    flux_beta: float = 0.5           # 1, flux-loop gain (1 = dead-beat)
+    pid_kp: float = 38020.0          # N/m, eq (28)
+    pid_ki: float = 520.0            # N/(m s), eq (28)
+    pid_kd: float = 7.85             # N s/m, eq (28)
+    pid_tf: float = 2e-4             # s, derivative filter time constant
+    pid_i_limit: float = 200.0       # N, anti-windup bound on the integral force
+    lqr_q: float = 1.18              # eq (29) q
+    lqr_r: float = 2.18e-7           # eq (29) R
+    lqr_gain_source: str = 'paper'   # 'paper' (printed K) or 'design' (control.lqr)
+    lqr_output: str = 'state'        # C of Q = q C'C: 'state' (I), 'armature', 'valve'
+    capture_gap: float = 6e-4        # m, gap at which the flight hands over to holding
+    catch_timeout: float = 8e-3      # s, flight time after which the catch is abandoned
+    blend_time: float = 1e-3         # s, bumpless blend after a law swap
+
+
+@dataclass
+class Flight:
+    """One transition in progress: command time and direction."""
+
+    t0: float
+    direction: int  # +1 opening, -1 closing
+
+    def tau(self, t: float) -> float:
+        """Time into the plan [s] (the plan starts at the release command)."""
+        return t - self.t0
+
+
+class ValveGeometry:
+    """Where the valve sits for an armature position, with the stem quasi-static.
+
+    The valve follows x_v = r x_a, r = k_m / (k_m + k_l) (valve and stem in static
+    balance) until it meets its seat; the LQR's valve reference comes from here.
+    """
+
+    def __init__(self, p: PlantParams) -> None:
+        m = p.mechanics
+        self.r = m.k_m / (m.k_m + m.k_l)
+        self.half, self.seat = 0.5 * p.stroke, p.seat_position
+
+    def seated(self, x: float) -> bool:
+        """True where the quasi-static valve would be on its seat."""
+        return self.r * x <= self.seat
+
+
+class FlightLaw:
+    """Current demand of the catching coil during a flight."""
+
+    name = 'base'
+
+    def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
+        self.p, self.s, self.period = p, s, period
+        self.model = ValveGeometry(p)
+        self.magnet = make_magnet(p.magnet)
+        self.i_max = p.coil.supply_voltage / p.coil.resistance
+
+    def start(self, flight: Flight) -> None:
+        """A new flight begins (reset law state)."""
+
+    def demand(self, m: Measurement, flight: Flight) -> float:
+        """Catching-coil current [A] >= 0."""
+        raise NotImplementedError
+
+    def flux_current(self, flux: float, gap: float) -> float:
+        """Coil current [A] that carries flux linkage ``flux`` at ``gap`` (capped)."""
+        i = self.magnet.current(flux, max(gap, 0.0)) - self.p.magnet.pm_bias_current
+        return min(max(i, 0.0), self.i_max)
+
+    def current_for(self, force_toward_face: float, gap: float) -> float:
+        """Invert the magnet: current [A] that pulls with ``force_toward_face`` [N]."""
+        if force_toward_face <= 0.0:
+            return 0.0
+        i = self.magnet.current_for_force(force_toward_face, max(gap, 0.0))
+        return min(i - self.p.magnet.pm_bias_current, self.i_max)
+
+
+class OpenLoopLaw(FlightLaw):
+    """Uncontrolled baseline: a fixed catch current from ``catch_delay`` after release."""
+
+    name = 'open_loop'
+
+    def demand(self, m: Measurement, flight: Flight) -> float:
+        return self.s.catch_current if m.t - flight.t0 >= self.s.catch_delay else 0.0
+
+
+class FlightPlan:
+    """A flight's feed-forward and reference: constant catch-coil flux from the release.
+
+    Constant flux, not current: the supply slews the flux at only about V_app (eq 6), so
+    the flux the end of the flight needs must be built early; and at constant flux the
+    unsaturated pull (F = lambda^2 / 4 K_ka) does not grow as 1/g^2, so there is no run-in
+    to the face. ``flux`` is found by bisection on the plant model itself (``Plant`` with
+    the sequencer), so release drag, stem compliance, lash and damping are the model's;
+    the model's armature trajectory under it is the reference ``at(t)``.
+    """
+
+    def __init__(self, p: PlantParams, direction: int, s: 'ControllerSettings',
+                 period: float) -> None:
+        self.direction, self.period = direction, period
+        self.flux, self.landing_speed, self.table = _plan(p, direction, s.hold_current,
+                                                          s.landing_speed, period)
+        self.duration = len(self.table) * period
+
+    def at(self, tau: float) -> tuple[float, float]:
+        """Planned armature (x [m], v [m/s]) ``tau`` seconds after the command."""
+        k = min(max(int(round(tau / self.period)), 0), len(self.table) - 1)
+        return self.table[k]
+
+
+class _ConstantFluxLaw(FlightLaw):
+    """Catching coil held at one flux linkage (used to make the plan)."""
+
+    name = '_constant_flux'
+
+    def __init__(self, p: PlantParams, s: ControllerSettings, period: float,
+                 flux: float) -> None:
+        super().__init__(p, s, period)
+        self.flux = flux
+
+    def demand(self, m: Measurement, flight: Flight) -> float:
+        return self.flux_current(self.flux, 0.5 * self.p.stroke - flight.direction * m.x_a)
+
+
+@functools.lru_cache(maxsize=32)
+def _plan(p: PlantParams, direction: int, hold: float, landing_speed: float,
+          period: float) -> tuple[float, float, tuple[tuple[float, float], ...]]:
+    """Bisection on the model: (flux [Wb], landing speed [m/s], trajectory) of a flight."""
+    start = 'closed' if direction > 0 else 'open'
+    target = 'lower_pole' if direction > 0 else 'upper_pole'
+    flying = 'opening' if direction > 0 else 'closing'
+    settings = ControllerSettings(hold_current=hold)
+    lam_max = make_magnet(p.magnet).flux(p.coil.supply_voltage / p.coil.resistance, 0.0)
+
+    def fly(flux: float) -> tuple[float, list[tuple[float, float]]]:
+        plant = Plant(p, period)
+        plant.reset(start, current_upper=hold if direction > 0 else 0.0,
+                    current_lower=hold if direction < 0 else 0.0)
+        ctl = ValveController(p, settings, 'open_loop', period, phase=start)
+        ctl.law = _ConstantFluxLaw(p, settings, period, flux)
+        path = []
+        for _ in range(int(0.015 / period)):
+            y = plant.y
+            iu, il = plant.coil_currents()
+            path.append((y[0], y[2]))
+            m = Measurement(plant.t, y[0], y[1], y[2], y[3], iu, il, y[4], y[5])
+            hits = [i for i in plant.step(*ctl.step(m, direction > 0)) if i.surface == target]
+            if hits:
+                path.append((direction * 0.5 * p.stroke, 0.0))
+                return hits[0].speed, path
+            if direction * y[2] < 0.0 and ctl.phase == flying and plant.t > 1e-3:
+                break  # turned back: not caught
+        return 0.0, path
+
+    lo, hi = 0.0, lam_max
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        if fly(mid)[0] > landing_speed:
+            hi = mid
+        else:
+            lo = mid
+    speed, path = fly(hi)
+    return hi, speed, tuple(path)
+
+
+class _TrackingLaw(FlightLaw):
+    """The plan's constant flux as feed-forward, plus feedback on the plan's trajectory."""
+
+    def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
+        super().__init__(p, s, period)
+        self.plans: dict[int, FlightPlan] = {}
+
+    def plan(self, direction: int) -> FlightPlan:
+        """The plan for a direction (computed once per parameter set, cached)."""
+        if direction not in self.plans:
+            self.plans[direction] = FlightPlan(self.p, direction, self.s, self.period)
+        return self.plans[direction]
+
+    def error_force(self, m: Measurement, x: float, v: float, flight: Flight) -> float:
+        raise NotImplementedError
+
+    def demand(self, m: Measurement, flight: Flight) -> float:
+        d, plan = flight.direction, self.plan(flight.direction)
+        gap = max(self.model.half - d * m.x_a, 0.0)
+        x, v = plan.at(flight.tau(m.t))
+        pull = self.magnet.force(self.magnet.current(plan.flux, gap), gap)
+        return self.current_for(pull + d * self.error_force(m, x, v, flight), gap)
+
+
+class PidLaw(_TrackingLaw):
+    """eq (28) on the armature position, derivative filtered, integral clamped."""
+
+    name = 'pid'
+
+    def start(self, flight: Flight) -> None:
+        self.integral, self.d_state, self.prev_e = 0.0, 0.0, None
+
+    def error_force(self, m: Measurement, x: float, v: float, flight: Flight) -> float:
+        s, dt = self.s, self.period
+        e = x - m.x_a
+        if self.prev_e is None:
+            self.prev_e = e
+        alpha = dt / (s.pid_tf + dt)  # first-order filter on de/dt
+        self.d_state += alpha * ((e - self.prev_e) / dt - self.d_state)
+        self.prev_e = e
+        if s.pid_ki > 0.0:
+            bound = s.pid_i_limit / s.pid_ki
+            self.integral = min(max(self.integral + e * dt, -bound), bound)
+        return s.pid_kp * e + s.pid_ki * self.integral + s.pid_kd * self.d_state
+
+
+class LqrLaw(_TrackingLaw):
+    """eqs (29)-(30): u = -K (x - x_ref) on the 4-state model, K from ``control.lqr``
+    (or the paper's printed K)."""
+
+    name = 'lqr'
+
+    def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
+        super().__init__(p, s, period)
+        if s.lqr_gain_source == 'paper':
+            self.k = np.array(PAPER_LQR_GAIN)
+        else:
+            self.k, _ = lqr_gain(p, s.lqr_q, s.lqr_r, s.lqr_output)
+
+    def error_force(self, m: Measurement, x: float, v: float, flight: Flight) -> float:
+        mdl = self.model
+        seated = mdl.seated(x)
+        xv_ref, vv_ref = (mdl.seat, 0.0) if seated else (mdl.r * x, mdl.r * v)
+        err = (m.x_a - x, m.x_v - xv_ref, m.v_a - v, m.v_v - vv_ref)
+        return -float(sum(k * e for k, e in zip(self.k, err)))
+
+
+_LAW_CLASSES = {'open_loop': OpenLoopLaw, 'pid': PidLaw, 'lqr': LqrLaw}
+
+
+@dataclass
+class SwitchRecord:
+    """A law swap: when, from, to."""
+
+    t: float
+    old: str
+    new: str
+
+
+class ValveController:
+    """The sequencer plus the active flight law; ``step`` gives (V_upper, V_lower) [V]."""
+
+    def __init__(self, p: PlantParams, settings: ControllerSettings = ControllerSettings(),
+                 law: str = 'pid', period: float = 1e-4, phase: str = 'closed') -> None:
+        self.p, self.settings, self.period = p, settings, period
+        self.magnet = make_magnet(p.magnet)
+        self.half = 0.5 * p.stroke
+        self.i_max = p.coil.supply_voltage / p.coil.resistance
+        self.phase = phase
+        self.flight: Flight | None = None
+        self.law = self._make_law(law)
+        self.blend: tuple[float, float] | None = None  # (switch time, current offset)
+        self.last_demand = 0.0
+        self.switches: list[SwitchRecord] = []
+
+    def _make_law(self, name: str) -> FlightLaw:
+        if name not in _LAW_CLASSES:
+            raise ValueError(f'controller_type must be one of {list(LAWS)}, got {name!r}')
+        return _LAW_CLASSES[name](self.p, self.settings, self.period)
+
+    # -- live changes -------------------------------------------------------------------
+    def select(self, name: str, t: float) -> None:
+        """Swap the flight law (bumpless: the demand is blended from the old law's)."""
+        new = self._make_law(name)
+        if self.flight is not None:
+            new.start(self.flight)
+        old_name, self.law = self.law.name, new
+        self.blend = (t, self.last_demand) if self.flight is not None else None
+        self.switches.append(SwitchRecord(t, old_name, name))
+
+    def configure(self, **changes: Any) -> None:
+        """Change settings (e.g. gains); the active law is rebuilt with them (LQR redesigned).
+
+        Raises ``ValueError`` (and changes nothing) if the law cannot be built.
+        """
+        settings = replace(self.settings, **changes)
+        law = _LAW_CLASSES[self.law.name](self.p, settings, self.period)
+        if self.flight is not None:
+            law.start(self.flight)
+        self.settings, self.law = settings, law
+
+    # -- control ------------------------------------------------------------------------
+    def step(self, m: Measurement, valve_open: bool) -> tuple[float, float]:
+        """Voltages for the next period from measurement ``m`` and the open command."""
+        self._advance_phase(m, valve_open)
+        hold = self.settings.hold_current
+        gap_u, gap_l = max(m.x_a + self.half, 0.0), max(self.half - m.x_a, 0.0)
+        # holding: the flux of the hold current when seated (pulls a captured armature in);
+        # releasing or idle coil: the flux of zero coil current
+        if self.phase == 'closed':
+            (iu, gu), (il, gl) = (hold, 0.0), (0.0, gap_l)
+        elif self.phase == 'open':
+            (iu, gu), (il, gl) = (0.0, gap_u), (hold, 0.0)
+        else:
+            demand = self._flight_demand(m)
+            iu, il = (0.0, demand) if self.flight.direction > 0 else (demand, 0.0)
+            gu, gl = gap_u, gap_l
+        vu = self._flux_voltage(iu, gu, m.current_upper, m.flux_upper)
+        vl = self._flux_voltage(il, gl, m.current_lower, m.flux_lower)
+        return vu, vl
+
+    def _flight_demand(self, m: Measurement) -> float:
+        demand = self.law.demand(m, self.flight)
+        if self.blend is not None:
+            t_s, old = self.blend
+            w = 1.0 - (m.t - t_s) / self.settings.blend_time
+            if w <= 0.0:
+                self.blend = None
+            else:
+                demand = max(demand + w * (old - demand), 0.0)
+        self.last_demand = demand
+        return demand
+
+    def _advance_phase(self, m: Measurement, valve_open: bool) -> None:
+        if self.phase == 'closed' and valve_open:
+            self._start(m, +1, 'opening')
+        elif self.phase == 'open' and not valve_open:
+            self._start(m, -1, 'closing')
+        elif self.flight is not None:
+            f = self.flight
+            gap = self.half - m.x_a if f.direction > 0 else m.x_a + self.half
+            captured = gap < self.settings.capture_gap
+            if captured or m.t - f.t0 > self.settings.catch_timeout:
+                self.phase = 'open' if f.direction > 0 else 'closed'
+                self.flight, self.blend, self.last_demand = None, None, 0.0
+
+    def _start(self, m: Measurement, direction: int, phase: str) -> None:
+        self.phase, self.flight = phase, Flight(m.t, direction)
+        self.law.start(self.flight)
+
+    def _flux_voltage(self, current_ref: float, gap: float, current: float,
+                      flux: float) -> float:
+        """Flux loop (eq 6 discretised): drive lambda to the flux of ``current_ref``."""
+        c = self.p.coil
+        lam_ref = self.magnet.flux(current_ref + self.p.magnet.pm_bias_current, gap)
+        v = c.resistance * current + self.settings.flux_beta * (lam_ref - flux) / self.period
+        return min(max(v, -c.supply_voltage), c.supply_voltage)

@@ -1,0 +1,303 @@
+"""The EMVA plant: 2-DOF mechanics, two coils, contacts, loads; fixed-step RK4.
+
+Coordinates (SI): ``x_a`` armature and ``x_v`` valve displacement [m], positive downward
+(valve opening), zero at the mid-stroke rest with both coils off; the paper's x_1, x_2 of
+eq (22). The upper (closer) pole face is at ``x_a = -stroke/2``, the lower (opener) one at
+``+stroke/2``; the valve seat at ``x_v = seat_position``. Valve lift = ``x_v - seat``.
+
+Forces, downward positive (eqs 14-18, 20-21 with restoring springs):
+
+* upper spring on the armature ``F0 - k_u x_a``, lower spring on the valve ``-(F0 + k_l x_v)``
+  (preload ``F0`` at rest, eqs 15-16);
+* stem: a unilateral spring-damper ``k_m c + c_m (v_a - v_v)``, compression
+  ``c = x_a - x_v + F0/k_m``, zero when the lash is open (valve seated, armature above);
+* magnets: the upper pulls the armature up, the lower pulls it down (attraction only);
+* valve: viscous guide damping ``c_l`` plus oil friction (eq 17), gas force
+  ``-A (p_cyl - p_port)`` (eq 18, cylinder pressure pushes the valve closed), disturbance;
+* contacts at both pole faces and the seat: Hunt-Crossley ``k p (1 + alpha dp/dt) >= 0``.
+
+Coil states are flux linkages [Wb]; ``d lambda/dt = V - R i`` (eq 6), voltage limited to
+the supply. State vector: ``x_a, x_v, v_a, v_v, lambda_u, lambda_l, q_u, q_l, w_u, w_l``
+with q the coil charge [C] and w the copper loss [J].
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.optimize import fsolve
+
+from emva_ros.core.magnet import make_magnet
+from emva_ros.core.params import PlantParams
+
+XA, XV, VA, VV, LU, LL, QU, QL, WU, WL = range(10)
+N_STATES = 10
+SURFACES = ('upper_pole', 'lower_pole', 'seat', 'stem')
+
+
+@dataclass(frozen=True)
+class Impact:
+    """One contact onset: ``surface`` in SURFACES, ``speed`` the approach speed [m/s] > 0."""
+
+    time: float
+    surface: str
+    speed: float
+
+
+@dataclass(frozen=True)
+class Signals:
+    """Everything observable at one instant (SI units)."""
+
+    x_a: float
+    x_v: float
+    v_a: float
+    v_v: float
+    a_a: float
+    a_v: float
+    lift: float
+    gap_upper: float
+    gap_lower: float
+    current_upper: float
+    current_lower: float
+    flux_upper: float
+    flux_lower: float
+    force_upper: float
+    force_lower: float
+    spring_upper: float
+    spring_lower: float
+    stem: float
+    friction: float
+    gas: float
+    contact_upper: float
+    contact_lower: float
+    contact_seat: float
+
+
+class Plant:
+    """Simulates the actuator one control period at a time (zero-order-hold inputs)."""
+
+    def __init__(self, params: PlantParams, period: float = 1e-4) -> None:
+        if not (math.isfinite(period) and period > 0):
+            raise ValueError(f'period must be a positive number of seconds, got {period!r}')
+        self.params, self.period = params, period
+        self.magnet = make_magnet(params.magnet)
+        self.supply = params.coil.supply_voltage
+        self.rhs = make_rhs(params)
+        self.t = 0.0
+        self.y = [0.0] * N_STATES
+        self.energy = [0.0, 0.0]  # electrical energy into each coil [J], sum of V dq
+        self.applied = (0.0, 0.0)
+
+    # -- set-up -------------------------------------------------------------------------
+    def reset(self, pose: str = 'closed', current_upper: float = 0.0,
+              current_lower: float = 0.0, t0: float = 0.0) -> None:
+        """Static equilibrium at ``pose`` ('closed', 'open' or 'rest') with coil currents [A]."""
+        p = self.params
+        half = 0.5 * p.stroke
+        guess = {'closed': (-half, p.seat_position), 'open': (half, half),
+                 'rest': (0.0, 0.0)}
+        if pose not in guess:
+            raise ValueError(f"pose must be one of {sorted(guess)}, got {pose!r}")
+        xa, xv = guess[pose]
+        gu, gl = max(xa + half, 0.0), max(half - xa, 0.0)
+        ipm = p.magnet.pm_bias_current
+        lu = self.magnet.flux(current_upper + ipm, gu)
+        ll = self.magnet.flux(current_lower + ipm, gl)
+        self.t, self.energy, self.applied = t0, [0.0, 0.0], (0.0, 0.0)
+        self.y = self.equilibrium(xa, xv, lu, ll)
+
+    def equilibrium(self, xa: float, xv: float, lu: float, ll: float) -> list[float]:
+        """Positions where the accelerations vanish for fixed fluxes, from a guess."""
+        def accel(x: np.ndarray) -> list[float]:
+            d = self.rhs([x[0], x[1], 0.0, 0.0, lu, ll, 0, 0, 0, 0], 0.0, 0.0, self._load())
+            return [d[VA], d[VV]]
+        sol = fsolve(accel, [xa, xv], xtol=1e-10)
+        return [float(sol[0]), float(sol[1]), 0.0, 0.0, lu, ll, 0.0, 0.0, 0.0, 0.0]
+
+    def _load(self, cylinder_pressure: float | None = None) -> float:
+        """Gas (eq 18) plus disturbance force on the valve [N], downward positive.
+
+        The pressure difference of eq (18) acts in full on the seated valve and collapses
+        as the valve opens (flow equalises it): weight exp(-lift / gas_lift_scale), taken
+        at the start of the period.
+        """
+        lo = self.params.loads
+        p_cyl = lo.port_pressure if cylinder_pressure is None else cylinder_pressure
+        lift = max(self.y[XV] - self.params.seat_position, 0.0)
+        weight = math.exp(-lift / lo.gas_lift_scale)
+        return -self.params.face_area * (p_cyl - lo.port_pressure) * weight + lo.disturbance_force
+
+    # -- simulation ---------------------------------------------------------------------
+    def step(self, v_upper: float, v_lower: float,
+             cylinder_pressure: float | None = None) -> list[Impact]:
+        """Advance one period with coil voltages [V] held; return the impacts in it."""
+        vs = self.supply
+        vu = min(max(v_upper, -vs), vs)
+        vl = min(max(v_lower, -vs), vs)
+        load = self._load(cylinder_pressure)
+        n = self.params.solver.substeps
+        h = self.period / n
+        y, t, impacts = self.y, self.t, []
+        q0 = (y[QU], y[QL])
+        for k in range(n):
+            y, found = rk4_step(self.rhs, y, vu, vl, load, h, t + k * h, self._contacts)
+            if found:
+                impacts.extend(found)
+        self.y, self.t = y, t + self.period
+        self.energy[0] += vu * (y[QU] - q0[0])
+        self.energy[1] += vl * (y[QL] - q0[1])
+        self.applied = (vu, vl)
+        return impacts
+
+    def _contacts(self, y0: Sequence[float], y1: Sequence[float], a0: Sequence[float],
+                  t0: float, h: float) -> list[Impact]:
+        """Impacts whose onset lies in [t0, t0 + h]; speed from the pre-contact motion."""
+        half, seat, d0 = 0.5 * self.params.stroke, self.params.seat_position, \
+            self.params.stem_precompression
+        found = []
+        checks = (('upper_pole', -(y0[XA] + half), -(y1[XA] + half), -y0[VA], -a0[VA]),
+                  ('lower_pole', y0[XA] - half, y1[XA] - half, y0[VA], a0[VA]),
+                  ('seat', seat - y0[XV], seat - y1[XV], -y0[VV], -a0[VV]),
+                  ('stem', y0[XA] - y0[XV] + d0, y1[XA] - y1[XV] + d0,
+                   y0[VA] - y0[VV], a0[VA] - a0[VV]))
+        for surface, p0, p1, rate, acc in checks:
+            if p0 < 0.0 <= p1:
+                tau = _first_root(-p0, rate, acc, h)
+                found.append(Impact(t0 + tau, surface, rate + acc * tau))
+        return found
+
+    # -- observation --------------------------------------------------------------------
+    def signals(self, y: Sequence[float] | None = None,
+                cylinder_pressure: float | None = None) -> Signals:
+        """All forces, currents and gaps at state ``y`` (default: now)."""
+        return make_signals(self.params, self.magnet, self.rhs,
+                            self.y if y is None else y, self.applied,
+                            self._load(cylinder_pressure))
+
+    def mechanical_energy(self, y: Sequence[float] | None = None) -> float:
+        """Kinetic plus spring (and stem, contact) potential energy [J]."""
+        return mechanical_energy(self.params, self.y if y is None else y)
+
+    def coil_currents(self) -> tuple[float, float]:
+        """Coil currents [A] (magnetizing current less the permanent-magnet bias)."""
+        half, ipm, y = 0.5 * self.params.stroke, self.params.magnet.pm_bias_current, self.y
+        return (self.magnet.current(y[LU], max(y[XA] + half, 0.0)) - ipm,
+                self.magnet.current(y[LL], max(half - y[XA], 0.0)) - ipm)
+
+
+def _first_root(d: float, v: float, a: float, h: float) -> float:
+    """Smallest tau in [0, h] with v tau + a tau^2 / 2 = d (d > 0); h if none."""
+    if abs(a) < 1e-12:
+        return min(d / v, h) if v > 0 else h
+    disc = v * v + 2.0 * a * d
+    if disc < 0.0:
+        return h
+    r = math.sqrt(disc)
+    roots = [tau for tau in ((-v + r) / a, (-v - r) / a) if 0.0 <= tau <= h]
+    return min(roots) if roots else h
+
+
+Rhs = Callable[[Sequence[float], float, float, float], list[float]]
+
+
+def rk4_step(rhs: Rhs, y: list[float], vu: float, vl: float, load: float, h: float,
+             t: float, contacts: Callable[..., list[Impact]] | None = None
+             ) -> tuple[list[float], list[Impact]]:
+    """One classic RK4 step of ``rhs``; flux kept >= 0 on a half-bridge."""
+    k1 = rhs(y, vu, vl, load)
+    y2 = [a + 0.5 * h * b for a, b in zip(y, k1)]
+    k2 = rhs(y2, vu, vl, load)
+    y3 = [a + 0.5 * h * b for a, b in zip(y, k2)]
+    k3 = rhs(y3, vu, vl, load)
+    y4 = [a + h * b for a, b in zip(y, k3)]
+    k4 = rhs(y4, vu, vl, load)
+    c = h / 6.0
+    y1 = [a + c * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+    if rhs.half_bridge:  # type: ignore[attr-defined]
+        y1[LU], y1[LL] = max(y1[LU], 0.0), max(y1[LL], 0.0)
+    return y1, (contacts(y, y1, k1, t, h) if contacts else [])
+
+
+def make_rhs(p: PlantParams) -> Rhs:
+    """The right-hand side dy/dt = f(y; V_u, V_l, load) as a closure over constants."""
+    m, c = p.mechanics, p.contact
+    mag = make_magnet(p.magnet)
+    cur, frc = mag.current, mag.force
+    half, seat, d0 = 0.5 * p.stroke, p.seat_position, p.stem_precompression
+    f0, ku, kl, km, cm = m.preload_force, m.k_u, m.k_l, m.k_m, m.c_m
+    cv = m.c_l + p.friction_coefficient
+    inv_ma, inv_mv = 1.0 / m.m_a, 1.0 / m.m_v
+    kc, alpha = c.stiffness, c.damping_alpha
+    r, ipm = p.coil.resistance, p.magnet.pm_bias_current
+    half_bridge = not p.coil.bidirectional
+
+    def rhs(y: Sequence[float], vu: float, vl: float, load: float) -> list[float]:
+        xa, xv, va, vv, lu, ll = y[0], y[1], y[2], y[3], y[4], y[5]
+        gu, gl = xa + half, half - xa
+        gu_m, gl_m = (gu if gu > 0.0 else 0.0), (gl if gl > 0.0 else 0.0)
+        mu, ml = cur(lu, gu_m), cur(ll, gl_m)
+        iu, il = mu - ipm, ml - ipm
+        fu, fl = frc(mu, gu_m), frc(ml, gl_m)
+        comp = xa - xv + d0
+        stem = km * comp + cm * (va - vv) if comp > 0.0 else 0.0
+        if stem < 0.0:
+            stem = 0.0
+        fa = fl - fu + f0 - ku * xa - stem
+        if gu < 0.0:
+            fc = kc * -gu * (1.0 - alpha * va)
+            fa += fc if fc > 0.0 else 0.0
+        if gl < 0.0:
+            fc = kc * -gl * (1.0 + alpha * va)
+            fa -= fc if fc > 0.0 else 0.0
+        fv = stem - f0 - kl * xv - cv * vv + load
+        if xv < seat:
+            fc = kc * (seat - xv) * (1.0 - alpha * vv)
+            fv += fc if fc > 0.0 else 0.0
+        dlu, dll = vu - r * iu, vl - r * il
+        if half_bridge:
+            if lu <= 0.0 and dlu < 0.0:
+                dlu = 0.0
+            if ll <= 0.0 and dll < 0.0:
+                dll = 0.0
+        return [va, vv, fa * inv_ma, fv * inv_mv, dlu, dll, iu, il, r * iu * iu, r * il * il]
+
+    rhs.half_bridge = half_bridge  # type: ignore[attr-defined]
+    return rhs
+
+
+def make_signals(p: PlantParams, mag, rhs: Rhs, y: Sequence[float],
+                 applied: tuple[float, float], load: float) -> Signals:
+    """Decompose state ``y`` into named forces and currents (same laws as ``make_rhs``)."""
+    m, c = p.mechanics, p.contact
+    half, seat, d0, ipm = 0.5 * p.stroke, p.seat_position, p.stem_precompression, \
+        p.magnet.pm_bias_current
+    xa, xv, va, vv, lu, ll = y[:6]
+    gu, gl = xa + half, half - xa
+    mu, ml = mag.current(lu, max(gu, 0.0)), mag.current(ll, max(gl, 0.0))
+    comp = xa - xv + d0
+    stem = max(m.k_m * comp + m.c_m * (va - vv), 0.0) if comp > 0 else 0.0
+    hc = lambda pen, rate: max(c.stiffness * pen * (1.0 + c.damping_alpha * rate), 0.0) \
+        if pen > 0 else 0.0  # noqa: E731
+    d = rhs(y, *applied, load)
+    return Signals(
+        x_a=xa, x_v=xv, v_a=va, v_v=vv, a_a=d[VA], a_v=d[VV], lift=xv - seat,
+        gap_upper=gu, gap_lower=gl, current_upper=mu - ipm, current_lower=ml - ipm,
+        flux_upper=lu, flux_lower=ll,
+        force_upper=mag.force(mu, max(gu, 0.0)), force_lower=mag.force(ml, max(gl, 0.0)),
+        spring_upper=m.preload_force - m.k_u * xa, spring_lower=-(m.preload_force + m.k_l * xv),
+        stem=stem, friction=-(m.c_l + p.friction_coefficient) * vv, gas=load,
+        contact_upper=hc(-gu, -va), contact_lower=hc(-gl, va), contact_seat=hc(seat - xv, -vv))
+
+
+def mechanical_energy(p: PlantParams, y: Sequence[float]) -> float:
+    """Kinetic + spring + stem + contact-spring potential energy [J] (zero damping)."""
+    m, k = p.mechanics, p.contact.stiffness
+    half, seat, d0 = 0.5 * p.stroke, p.seat_position, p.stem_precompression
+    xa, xv, va, vv = y[:4]
+    du, dl = m.preload_force / m.k_u - xa, m.preload_force / m.k_l + xv
+    comp = max(xa - xv + d0, 0.0)
+    pens = (max(-(xa + half), 0.0), max(xa - half, 0.0), max(seat - xv, 0.0))
+    return (0.5 * (m.m_a * va * va + m.m_v * vv * vv) + 0.5 * (m.k_u * du * du + m.k_l * dl * dl)
+            + 0.5 * m.k_m * comp * comp + 0.5 * k * sum(q * q for q in pens))
