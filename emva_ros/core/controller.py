@@ -155,8 +155,7 @@ class FlightPlan:
     def __init__(self, p: PlantParams, direction: int, s: 'ControllerSettings',
                  period: float) -> None:
         self.direction, self.period = direction, period
-        self.flux, self.landing_speed, self.table = _plan(p, direction, s.hold_current,
-                                                          s.landing_speed, period)
+        self.flux, self.landing_speed, self.table = _plan(p, direction, s, period)
         self.duration = len(self.table) * period
 
     def at(self, tau: float) -> tuple[float, float]:
@@ -180,13 +179,13 @@ class _ConstantFluxLaw(FlightLaw):
 
 
 @functools.lru_cache(maxsize=32)
-def _plan(p: PlantParams, direction: int, hold: float, landing_speed: float,
+def _plan(p: PlantParams, direction: int, settings: ControllerSettings,
           period: float) -> tuple[float, float, tuple[tuple[float, float], ...]]:
     """Bisection on the model: (flux [Wb], landing speed [m/s], trajectory) of a flight."""
     start = 'closed' if direction > 0 else 'open'
     target = 'lower_pole' if direction > 0 else 'upper_pole'
     flying = 'opening' if direction > 0 else 'closing'
-    settings = ControllerSettings(hold_current=hold)
+    hold = settings.hold_current
     lam_max = make_magnet(p.magnet).flux(p.coil.supply_voltage / p.coil.resistance, 0.0)
 
     def fly(flux: float) -> tuple[float, list[tuple[float, float]]]:
@@ -212,7 +211,7 @@ def _plan(p: PlantParams, direction: int, hold: float, landing_speed: float,
     lo, hi = 0.0, lam_max
     for _ in range(24):
         mid = 0.5 * (lo + hi)
-        if fly(mid)[0] > landing_speed:
+        if fly(mid)[0] > settings.landing_speed:
             hi = mid
         else:
             lo = mid
