@@ -113,7 +113,9 @@ class Plant:
         def accel(x: np.ndarray) -> list[float]:
             d = self.rhs([x[0], x[1], 0.0, 0.0, lu, ll, 0, 0, 0, 0], 0.0, 0.0, self._load())
             return [d[VA], d[VV]]
-        sol = fsolve(accel, [xa, xv], xtol=1e-10)
+        sol, info, ok, msg = fsolve(accel, [xa, xv], xtol=1e-12, full_output=True)
+        if max(abs(a) for a in info['fvec']) > 1e-3:  # m/s^2: not an equilibrium
+            raise RuntimeError(f'no static equilibrium near {xa, xv}: {msg}')
         return [float(sol[0]), float(sol[1]), 0.0, 0.0, lu, ll, 0.0, 0.0, 0.0, 0.0]
 
     def _load(self, cylinder_pressure: float | None = None) -> float:

@@ -1,0 +1,125 @@
+"""The plant: energy, modes, integrator accuracy, holding, release and catch (issue 2)."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from emva_ros.core import linear
+from emva_ros.core.controller import ValveController
+from emva_ros.core.plant import Plant, mechanical_energy
+from emva_ros.core.reference import EngineReference, EngineSettings
+from emva_ros.core.simulation import Simulation, measure
+
+
+def undamped(p):
+    return p.replace(mechanics={'c_m': 0.0, 'c_l': 0.0}, loads={'oil_viscosity': 0.0})
+
+
+def test_energy_is_conserved_without_damping(paper):
+    """Test 1: coils off, no damping or friction: energy constant to 1e-6 over 100 ms."""
+    p = undamped(paper)
+    plant = Plant(p)
+    plant.reset('rest')
+    plant.y[0] += 1.0e-3
+    plant.y[1] += 0.5e-3
+    rest = mechanical_energy(p, [0.0] * 10)
+    e0 = plant.mechanical_energy() - rest  # energy of the motion, not of the preloads
+    peak = 0.0
+    for _ in range(1000):
+        assert not plant.step(0.0, 0.0), 'must not touch a stop'
+        peak = max(peak, abs(plant.mechanical_energy() - rest - e0))
+    assert peak / e0 < 1e-6
+
+
+def _period(x: np.ndarray, dt: float) -> float:
+    """Mean period from interpolated upward zero crossings."""
+    k = np.where((x[:-1] < 0) & (x[1:] >= 0))[0]
+    t = (k + x[k] / (x[k] - x[k + 1])) * dt
+    return float(np.mean(np.diff(t)))
+
+
+@pytest.mark.parametrize('mode', [0, 1])
+def test_free_response_frequencies_match_linear_modes(paper, mode):
+    """Test 2: start on one undamped eigenvector; its frequency within 1 % of A's."""
+    p = undamped(paper)
+    a, *_ = linear.state_matrices(p)
+    k = -a[2:, :2]  # mass-normalised stiffness of eq (23)
+    w2, vec = np.linalg.eig(k)
+    order = np.argsort(w2)
+    omega, shape = np.sqrt(w2[order[mode]]), vec[:, order[mode]]
+    plant = Plant(p)
+    plant.reset('rest')
+    plant.y[0], plant.y[1] = (0.3e-3 * shape / np.max(np.abs(shape)))
+    xs = []
+    for _ in range(2000):
+        plant.step(0.0, 0.0)
+        xs.append(plant.y[0])
+    measured = 2 * np.pi / _period(np.array(xs), plant.period)
+    assert measured == pytest.approx(omega, rel=1e-2)
+    ev = linear.modes(p)
+    assert np.min(np.abs(np.abs(ev.imag) - omega)) < 1e-6 * omega
+
+
+def test_integrator_matches_dop853_over_a_transition(paper):
+    """Test 4: release, flight and catch; RK4 vs solve_ivp DOP853 (rtol 1e-10)."""
+    plant = Plant(paper)
+    plant.reset('closed', current_upper=9.0)
+    ctl = ValveController(paper, law='open_loop', phase='closed')
+    states, inputs = [list(plant.y)], []
+    for _ in range(100):  # 10 ms: release, flight, landing on the lower face
+        volts = ctl.step(measure(plant), True)
+        plant.step(*volts)
+        inputs.append(plant.applied)
+        states.append(list(plant.y))
+    assert plant.y[0] == pytest.approx(0.5 * paper.stroke, abs=50e-6), 'must have landed'
+    y = np.array(states[0])
+    worst_x = worst_v = 0.0
+    for k, (vu, vl) in enumerate(inputs):
+        sol = solve_ivp(lambda t, s: plant.rhs(s, vu, vl, 0.0), (0.0, plant.period), y,
+                        method='DOP853', rtol=1e-10, atol=1e-13)
+        y = sol.y[:, -1]
+        y[4:6] = np.maximum(y[4:6], 0.0)  # the half bridge, as in the plant
+        ref = np.array(states[k + 1])
+        worst_x = max(worst_x, *np.abs(y[:2] - ref[:2]))
+        worst_v = max(worst_v, *np.abs(y[2:4] - ref[2:4]))
+    assert worst_x < 1e-6 and worst_v < 1e-3
+
+
+def test_holding_current_keeps_the_armature_seated(paper):
+    """Test 6a: with the holding current the armature stays on the upper face 20 ms."""
+    plant = Plant(paper)
+    ctl = ValveController(paper, law='open_loop', phase='closed')
+    plant.reset('closed', current_upper=ctl.settings.hold_current)
+    x0 = plant.y[0]
+    for _ in range(200):
+        plant.step(*ctl.step(measure(plant), False))
+    assert abs(plant.y[0] - x0) < 1e-6
+
+
+def test_without_flux_the_armature_leaves_the_face(paper):
+    plant = Plant(paper)
+    plant.reset('closed', current_upper=9.0)
+    assert plant.y[0] < -0.5 * paper.stroke  # seated (contact penetration)
+    plant.y[4] = 0.0  # holding flux gone
+    for _ in range(30):
+        plant.step(0.0, 0.0)
+    assert plant.y[0] > -0.5 * paper.stroke + 1e-3
+
+
+@pytest.mark.parametrize('rpm,window_deg', [(3000, 220.0), (6000, 300.0)])
+def test_open_loop_releases_and_catches_both_ways(paper, rpm, window_deg):
+    """Test 6b: the open-loop sequencer opens and closes the valve every cycle.
+
+    At 6000 rpm a 220 deg event (6.1 ms) is shorter than release plus flight, so the
+    6000 rpm case uses a 300 deg event (8.3 ms); see docs/reproduction.md.
+    """
+    ctl = ValveController(paper, law='open_loop')
+    plant = Plant(paper)
+    plant.reset('closed', current_upper=ctl.settings.hold_current, t0=1e-3)
+    ref = EngineReference(EngineSettings(rpm=rpm, open_deg=10.0, close_deg=10.0 + window_deg),
+                          t0=1e-3)
+    trace = Simulation(plant, ctl, ref).run(2 * 720.0 / (6.0 * rpm))
+    kinds = [e.kind for e in trace.events]
+    assert kinds == ['opening', 'closing'] * 2
+    assert not any(e.missed for e in trace.events), [e.as_dict() for e in trace.events]
+    for e in trace.events:
+        assert e.landing_velocity > 0 and 2e-3 < e.transition_time < 6e-3
