@@ -1,0 +1,201 @@
+"""A rosbag2 bag writer (MCAP storage, ros2 profile) that needs no ROS install.
+
+Layout as rosbag2 writes it: a directory holding ``metadata.yaml`` (version 9) and one or
+more ``<name>_<n>.mcap`` files. MCAP: profile ``ros2``, schemas ``ros2msg`` (the message
+definitions rosbag2 stores), messages ``cdr`` as received (no re-serialization), channel
+metadata ``offered_qos_profiles``. Times are nanoseconds (the bench: simulated time).
+
+Crash safety: ``flush()`` finishes the open chunk and flushes the file; after SIGKILL
+the ``.mcap`` is readable up to the last flush (the worst-case loss is one flush
+interval). ``metadata.yaml`` is written on ``close()`` and at every file split.
+"""
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+import yaml
+from mcap.writer import CompressionType, Writer
+from rosbags.typesys import Stores, get_typestore
+
+_TYPESTORE = get_typestore(Stores.ROS2_KILTED)
+_NAME = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,127}$')
+
+# rosbag2's default offered QoS for a reliable, volatile, keep-last publisher (v8 form,
+# as rosbag2's MCAP plugin stores it in channel metadata).
+RELIABLE_QOS = (
+    '- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n'
+    '  deadline:\n    sec: 9223372036\n    nsec: 854775807\n'
+    '  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n'
+    '  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n'
+    '  avoid_ros_namespace_conventions: false')
+
+
+class BagError(RuntimeError):
+    """The bag cannot be created or written (the message says why and where)."""
+
+
+def message_definition(msgtype: str) -> tuple[str, str]:
+    """(ros2msg text with dependencies, RIHS01 type hash) of a standard message type."""
+    text, _ = _TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+    return text, _TYPESTORE.hash_rihs01(msgtype)
+
+
+def bag_path(output_dir: str | os.PathLike, name: str) -> Path:
+    """The bag directory for ``name`` inside ``output_dir``; refuses names that escape
+    it or bags that already exist."""
+    if not _NAME.match(name) or name in ('.', '..'):
+        raise BagError(f'bag name {name!r} must be 1-128 of [A-Za-z0-9_.-], not starting '
+                       'with a dot or dash')
+    path = Path(output_dir) / name
+    if path.exists():
+        raise BagError(f'{path} already exists: a bag is never overwritten')
+    return path
+
+
+@dataclass
+class _Topic:
+    name: str
+    msgtype: str
+    qos: str
+    digest: str
+    schema_id: int = 0
+    channel_id: int = 0
+    count: int = 0
+
+
+@dataclass
+class _File:
+    path: Path
+    stream: BinaryIO
+    writer: Writer
+    start: int | None = None
+    end: int = 0
+    count: int = 0
+    size: int = 0  # bytes of message data written (the chunk buffer included)
+
+
+class BagWriter:
+    """Write serialized messages into a rosbag2 MCAP bag directory."""
+
+    def __init__(self, path: str | os.PathLike, max_file_size: int = 0,
+                 chunk_size: int = 1 << 20, compression: str = 'none') -> None:
+        self.path = Path(path)
+        self.max_file_size, self.chunk_size = max_file_size, chunk_size
+        self.compression = {'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD,
+                            'lz4': CompressionType.LZ4}[compression]
+        try:
+            self.path.mkdir(parents=True, exist_ok=False)
+        except FileExistsError:
+            raise BagError(f'{self.path} already exists: a bag is never overwritten') from None
+        except OSError as exc:
+            raise BagError(f'cannot create bag {self.path}: {exc.strerror or exc}') from None
+        self.topics: dict[str, _Topic] = {}
+        self.files: list[dict] = []
+        self.file: _File | None = None
+        self._open_file()
+
+    # -- files --------------------------------------------------------------------------
+    def _open_file(self) -> None:
+        path = self.path / f'{self.path.name}_{len(self.files)}.mcap'
+        try:
+            stream = open(path, 'wb')  # noqa: SIM115 - closed in _close_file
+        except OSError as exc:
+            raise BagError(f'cannot write {path}: {exc.strerror or exc}') from None
+        writer = Writer(stream, chunk_size=self.chunk_size, compression=self.compression)
+        writer.start(profile='ros2', library='emva_ros')
+        self.file = _File(path, stream, writer)
+        for topic in self.topics.values():
+            self._register(topic)
+
+    def _register(self, topic: _Topic) -> None:
+        text, _ = message_definition(topic.msgtype)
+        w = self.file.writer
+        topic.schema_id = w.register_schema(topic.msgtype, 'ros2msg', text.encode())
+        topic.channel_id = w.register_channel(
+            topic.name, 'cdr', topic.schema_id,
+            metadata={'offered_qos_profiles': topic.qos, 'topic_type_hash': topic.digest})
+
+    def _close_file(self) -> None:
+        f = self.file
+        f.writer.finish()
+        f.stream.close()
+        start = f.start or 0
+        self.files.append({'path': f.path.name,
+                           'starting_time': {'nanoseconds_since_epoch': start},
+                           'duration': {'nanoseconds': max(f.end - start, 0)},
+                           'message_count': f.count})
+        self.file = None
+
+    # -- writing ------------------------------------------------------------------------
+    def add_topic(self, name: str, msgtype: str, qos: str = RELIABLE_QOS) -> None:
+        """Declare a topic (absolute name, e.g. '/emva/state', type 'pkg/msg/Type')."""
+        if name in self.topics:
+            return
+        _, digest = message_definition(msgtype)
+        topic = _Topic(name, msgtype, qos, digest)
+        self.topics[name] = topic
+        self._register(topic)
+
+    def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
+        """Append one serialized (CDR) message received at ``log_time_ns``."""
+        t = self.topics[topic]
+        f = self.file
+        f.writer.add_message(t.channel_id, log_time=log_time_ns, data=data,
+                             publish_time=log_time_ns)
+        t.count += 1
+        f.count += 1
+        f.size += len(data)
+        f.start = log_time_ns if f.start is None else min(f.start, log_time_ns)
+        f.end = max(f.end, log_time_ns)
+        if self.max_file_size and f.size >= self.max_file_size:
+            self.split()
+
+    def flush(self) -> None:
+        """Finish the open chunk and flush it to disk (what survives a SIGKILL)."""
+        if self.file is not None:
+            self.file.writer.flush()
+            self.file.stream.flush()
+
+    def split(self) -> None:
+        """Close the current file and continue in a new one; rewrite metadata.yaml."""
+        self._close_file()
+        self._write_metadata()
+        self._open_file()
+
+    def close(self) -> Path:
+        """Finish the last file and write metadata.yaml; return the bag directory."""
+        if self.file is not None:
+            self._close_file()
+            self._write_metadata()
+        return self.path
+
+    def _write_metadata(self) -> None:
+        starts = [f['starting_time']['nanoseconds_since_epoch'] for f in self.files]
+        ends = [s + f['duration']['nanoseconds'] for s, f in zip(starts, self.files)]
+        start = min(starts) if starts else 0
+        info = {
+            'version': 9,
+            'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': max(ends, default=0) - start},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': sum(t.count for t in self.topics.values()),
+            'topics_with_message_count': [
+                {'topic_metadata': {'name': t.name, 'type': t.msgtype,
+                                    'serialization_format': 'cdr',
+                                    'offered_qos_profiles': t.qos,
+                                    'type_description_hash': t.digest},
+                 'message_count': t.count} for t in self.topics.values()],
+            'compression_format': '',
+            'compression_mode': '',
+            'relative_file_paths': [f['path'] for f in self.files],
+            'files': self.files,
+            'custom_data': None,
+            'ros_distro': 'kilted',
+        }
+        tmp = self.path / 'metadata.yaml.tmp'
+        tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False))
+        tmp.replace(self.path / 'metadata.yaml')

@@ -1,0 +1,282 @@
+"""bench: the whole test stand in one process (plant, reference, controller, logger).
+
+    ros2 run emva_ros bench [--config FILE] [--rpm N] [--cycles N] [--controller NAME]
+                            [--out DIR] [--real-time-factor F]
+
+Runs N engine cycles in lockstep on the EventsExecutor, records a bag in <run>/bag/, shows
+progress, prints the valve events and writes <run>/summary.json. DDS stays on loopback
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) with a domain id of its own unless both are set.
+Ctrl-C stops cleanly and leaves a valid bag.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import random
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from emva_ros.core.controller import LAWS
+from emva_ros.core.events import summarize
+from emva_ros.core.params import ConfigError, check_value, read_yaml, resolve_config
+
+SETTINGS = {  # key: (type, check metadata)
+    'parameters': str,
+    'rpm': float,
+    'cycles': int,
+    'controller': str,
+    'out': str,
+    'real_time_factor': float,
+}
+RANGES = {'rpm': (100.0, 12000.0, 'rpm'), 'cycles': (1, 1_000_000, '1'),
+          'real_time_factor': (0.0, 100.0, '')}  # unit '1' marks whole numbers
+NODES = ('plant', 'reference', 'controller', 'logger')
+
+
+def isolate_dds() -> None:
+    """Keep discovery on loopback with a domain of our own (unless the user chose)."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
+
+
+def load_settings(path: str) -> dict[str, Any]:
+    """config/bench.yaml, checked: unknown, missing or bad keys name the file and key."""
+    path = resolve_config(path)
+    raw = read_yaml(path)
+    src = str(path)
+    if not isinstance(raw, dict):
+        raise ConfigError(src, '<top>', 'expected a mapping')
+    for key in raw:
+        if key not in SETTINGS:
+            raise ConfigError(src, key, f'unknown key; allowed: {sorted(SETTINGS)}')
+    for key, kind in SETTINGS.items():
+        if key not in raw:
+            raise ConfigError(src, key, 'missing key')
+        value = raw[key]
+        if key in RANGES:
+            lo, hi, unit = RANGES[key]
+            meta = {'unit': unit, 'lo': lo, 'hi': hi, 'lo_open': False}
+            raw[key] = check_value(meta, value, src, key)
+        elif not isinstance(value, kind):
+            raise ConfigError(src, key, f'expected a {kind.__name__}, got {value!r}')
+    if raw['controller'] not in LAWS:
+        raise ConfigError(src, 'controller', f'{raw["controller"]!r} is not one of {list(LAWS)}')
+    raw['source'] = src
+    return raw
+
+
+def node_parameters(path: str) -> dict[str, dict[str, Any]]:
+    """The ros__parameters of each bench node from a --params-file style YAML."""
+    path = resolve_config(path)
+    raw = read_yaml(path)
+    out: dict[str, dict[str, Any]] = {n: {} for n in NODES}
+    if not isinstance(raw, dict):
+        raise ConfigError(str(path), '<top>', 'expected node names at the top')
+    for node, body in raw.items():
+        if node not in NODES:
+            raise ConfigError(str(path), node, f'unknown node; allowed: {list(NODES)}')
+        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
+            raise ConfigError(str(path), f'{node}.ros__parameters', 'missing mapping')
+        out[node] = dict(body['ros__parameters'])
+    return out
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog='bench', description=__doc__.split('\n')[0])
+    ap.add_argument('--config', default='bench.yaml', help='bench settings YAML')
+    ap.add_argument('--rpm', type=float)
+    ap.add_argument('--cycles', type=int)
+    ap.add_argument('--controller', choices=LAWS)
+    ap.add_argument('--out', help='results directory (a new run folder is made inside)')
+    ap.add_argument('--name', help='run folder name (default: date and time)')
+    ap.add_argument('--real-time-factor', type=float, dest='real_time_factor')
+    ap.add_argument('--quiet', action='store_true', help='no progress line')
+    return ap.parse_args(argv)
+
+
+class Bench:
+    """Builds the four nodes in one context and runs them to a cycle count."""
+
+    def __init__(self, settings: dict[str, Any], run_dir: Path, quiet: bool = False) -> None:
+        import rclpy
+        from rclpy.parameter import Parameter
+
+        from emva_ros.nodes.controller_node import ControllerNode
+        from emva_ros.nodes.logger_node import LoggerNode
+        from emva_ros.nodes.plant_node import PlantNode
+        from emva_ros.nodes.reference_node import ReferenceNode
+
+        self.settings, self.run_dir, self.quiet = settings, run_dir, quiet
+        params = node_parameters(settings['parameters'])
+        params['plant']['real_time_factor'] = settings['real_time_factor']
+        params['reference']['rpm'] = settings['rpm']
+        params['controller']['controller_type'] = settings['controller']
+        params['logger'].update(output_dir=str(run_dir), bag_name='bag')
+        for p in params.values():
+            p.setdefault('use_sim_time', True)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        kinds = {'logger': LoggerNode, 'plant': PlantNode, 'reference': ReferenceNode,
+                 'controller': ControllerNode}
+        overrides = {n: [Parameter(k, value=coerce(kinds[n], k, v)) for k, v in p.items()]
+                     for n, p in params.items()}
+        self.nodes = {n: kinds[n](context=self.context, parameter_overrides=overrides[n])
+                      for n in ('logger', 'plant', 'reference', 'controller')}
+        from rclpy.experimental import EventsExecutor
+        self.executor = EventsExecutor(context=self.context)
+        for node in self.nodes.values():
+            self.executor.add_node(node)
+        self.plant = self.nodes['plant']
+        self.reference = self.nodes['reference']
+
+    def cycle(self) -> float:
+        engine = self.reference.engine
+        return engine.revs_deg / 720.0 if engine else 0.0
+
+    def run(self) -> dict[str, Any]:
+        """Spin until the cycle count is reached (or Ctrl-C); return the summary."""
+        from rclpy.executors import ExternalShutdownException
+        cycles = self.settings['cycles']
+        wall0, sim0 = time.monotonic(), self.plant.plant.t
+        next_print = wall0
+        interrupted = False
+        try:
+            while self.cycle() < cycles and self.context.ok():
+                self.executor.spin_once(timeout_sec=0.1)
+                now = time.monotonic()
+                if not self.quiet and now >= next_print:
+                    self.progress(now - wall0, self.plant.plant.t - sim0)
+                    next_print = now + (0.5 if sys.stderr.isatty() else 10.0)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            interrupted = True
+        wall = time.monotonic() - wall0
+        sim = self.plant.plant.t - sim0
+        if not self.quiet:
+            self.progress(wall, sim)
+            print(file=sys.stderr)
+        return self.finish(wall, sim, interrupted)
+
+    def progress(self, wall: float, sim: float) -> None:
+        c, n = self.cycle(), self.settings['cycles']
+        done = int(30 * min(c / n, 1.0))
+        rtf = sim / wall if wall > 0 else 0.0
+        tty = sys.stderr.isatty()
+        print(f'{chr(13) if tty else ""}[{"#" * done}{"." * (30 - done)}] cycle {c:5.1f}/{n}  '
+              f'sim {sim:7.3f} s  wall {wall:6.1f} s  rtf {rtf:5.2f}  '
+              f'events {len(self.plant.events)}', end='' if tty else '\n', file=sys.stderr,
+              flush=True)
+
+    def finish(self, wall: float, sim: float, interrupted: bool) -> dict[str, Any]:
+        """Close events and the bag, shut ROS down, write summary.json."""
+        try:
+            self.plant.close()
+        except Exception:  # noqa: BLE001 - publishing after Ctrl-C may fail; events kept
+            pass
+        logger = self.nodes['logger']
+        logger.close()
+        for node in self.nodes.values():
+            node.destroy_node()
+        self.executor.shutdown()
+        if self.context.ok():
+            self.context.try_shutdown()
+        events = [event_row(e) for e in self.plant.events]
+        cycles = max(int(self.cycle()), 1)
+        totals = summarize_rows(self.plant.events, cycles)
+        summary = {
+            'sim_time_s': sim, 'wall_time_s': wall,
+            'real_time_factor': sim / wall if wall > 0 else None,
+            'controller': self.nodes['controller'].ctl.law.name,
+            'rpm': self.settings['rpm'], 'cycles': cycles, 'interrupted': interrupted,
+            'control_steps': self.plant.steps,
+            'bag': str(logger.bags[0]) if logger.bags else None,
+            'bag_messages': logger.written, 'logger_errors': logger.errors,
+            'stale_commands': self.plant.stale_commands,
+            'events': events, 'totals': totals,
+        }
+        (self.run_dir / 'summary.json').write_text(json.dumps(summary, indent=2))
+        return summary
+
+
+def coerce(node_class: type, name: str, value: Any) -> Any:
+    """A YAML int where the node declares a float becomes a float (rclpy is strict)."""
+    spec = {p.name: p for p in node_class.PARAMS}.get(name)
+    if spec is not None and isinstance(spec.default, float) and isinstance(value, int) \
+            and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def event_row(e: dict) -> dict[str, Any]:
+    """A valve event (SI) as a summary row with units in the keys."""
+    ms = lambda v: None if v is None else v * 1e3  # noqa: E731
+    return {'cycle': e['cycle'], 'kind': e['kind'], 'command_crank_deg': e['command_crank_deg'],
+            'command_time_s': e['command_time'], 'transition_time_ms': ms(e['transition_time']),
+            'landing_velocity_m_s': e['landing_velocity'],
+            'seating_velocity_m_s': e['seating_velocity'], 'bounces': e['bounces'],
+            'peak_current_a': e['peak_current'], 'holding_current_a': e['holding_current'],
+            'energy_j': e['energy'], 'copper_loss_j': e['copper_loss'],
+            'timing_error_deg': e['timing_error_deg'], 'missed': e['missed']}
+
+
+def summarize_rows(events: list[dict], cycles: int) -> dict[str, Any]:
+    """Totals of ``core.events.summarize`` from event dicts."""
+    from emva_ros.core.events import ValveEvent
+    fields = ValveEvent.__dataclass_fields__
+    objs = [ValveEvent(**{k: v for k, v in e.items() if k in fields}) for e in events]
+    return summarize(objs, cycles)
+
+
+def print_table(summary: dict[str, Any]) -> None:
+    """The valve events as a fixed-width table, then the totals."""
+    head = ('cycle', 'kind', 'cmd deg', 't 5-95 ms', 'land m/s', 'seat m/s', 'peak A',
+            'energy J', 'note')
+    print('  '.join(f'{h:>9}' for h in head))
+    fmt = lambda v, f: '        -' if v is None else format(v, f)  # noqa: E731
+    for e in summary['events']:
+        print('  '.join([f'{e["cycle"]:>9}', f'{e["kind"]:>9}',
+                         fmt(e['command_crank_deg'], '9.1f'), fmt(e['transition_time_ms'], '9.2f'),
+                         fmt(e['landing_velocity_m_s'], '9.3f'),
+                         fmt(e['seating_velocity_m_s'], '9.3f'), fmt(e['peak_current_a'], '9.1f'),
+                         fmt(e['energy_j'], '9.3f'), f'{"MISSED" if e["missed"] else "":>9}']))
+    t = summary['totals']
+    print(f'\n{summary["controller"]} at {summary["rpm"]:.0f} rpm, {summary["cycles"]} cycles: '
+          f'{summary["sim_time_s"]:.3f} s simulated in {summary["wall_time_s"]:.1f} s '
+          f'(real-time factor {summary["real_time_factor"] or 0:.2f})')
+    for k, v in t.items():
+        print(f'  {k:28s} {v if v is not None else "-"}')
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv if argv is not None else sys.argv[1:])
+    try:
+        settings = load_settings(args.config)
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    for key in ('rpm', 'cycles', 'controller', 'out', 'real_time_factor'):
+        if getattr(args, key) is not None:
+            settings[key] = getattr(args, key)
+    isolate_dds()
+    name = args.name or datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
+    run_dir = Path(settings['out']) / name
+    if run_dir.exists():
+        print(f'error: {run_dir} exists: results are never overwritten', file=sys.stderr)
+        return 2
+    run_dir.mkdir(parents=True)
+    try:
+        bench = Bench(settings, run_dir, args.quiet)
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    summary = bench.run()
+    print_table(summary)
+    print(f'\nbag: {summary["bag"]}\nsummary: {run_dir / "summary.json"}')
+    return 130 if summary['interrupted'] else 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

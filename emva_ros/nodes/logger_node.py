@@ -1,0 +1,150 @@
+"""logger: records bench topics into a rosbag2 bag (MCAP storage) without deserializing.
+
+Subscribes to each topic with ``raw=True`` (the CDR bytes as received) and writes them with
+``emva_ros.bag.BagWriter``; log times are the node's ROS time (simulated time when
+``use_sim_time`` is true). ``recording`` starts and stops it live (each start opens a new
+bag); files split at ``max_file_size``; the open chunk is flushed every ``flush_interval``
+of wall time, so a SIGKILL loses at most that much. Ctrl-C / SIGTERM / shutdown close the
+bag (metadata.yaml written).
+"""
+from __future__ import annotations
+
+import datetime
+import importlib
+from pathlib import Path
+from typing import Any
+
+from emva_ros import topics
+from emva_ros.bag import BagError, BagWriter, bag_path
+from emva_ros.nodes.common import EVENT_QOS, Param, ParamNode, run, wall_timer
+
+DEFAULT_TOPICS = [topics.absolute(t) for t in topics.TYPES]
+
+
+def message_class(msgtype: str) -> type:
+    """'sensor_msgs/msg/JointState' -> the Python message class."""
+    pkg, sub, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
+
+
+class LoggerNode(ParamNode):
+    """Writes every message of the configured topics into the current bag."""
+
+    PARAMS = (
+        Param('topics', DEFAULT_TOPICS, 'topics to record (absolute names)'),
+        Param('output_dir', 'bags', 'directory that receives the bag directories'),
+        Param('bag_name', '', 'bag directory name (empty: emva_<date>_<time>)'),
+        Param('recording', True, 'record now (false: stop and close the bag)'),
+        Param('max_file_size', 0, 'split into a new .mcap beyond this size (0: never)',
+              'bytes', 0, 1 << 40),
+        Param('flush_interval', 0.5, 'wall time between flushes to disk (crash safety)',
+              's', 0.01, 60.0),
+        Param('chunk_size', 1 << 20, 'MCAP chunk size', 'bytes', 1024, 1 << 30),
+    )
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('logger', **kwargs)
+        self.bag: BagWriter | None = None
+        self.bags: list[Path] = []
+        self.received = 0
+        self.written = 0
+        self.errors: list[str] = []
+        self._types: dict[str, str] = {}  # subscribed topic -> type
+        self._subs = []
+        self._pending = list(self.value('topics'))
+        wall_timer(self, self.value('flush_interval'), self.flush)
+        wall_timer(self, 0.5, self.subscribe_pending)
+        if self.value('recording'):
+            self.start()
+        self.subscribe_pending()
+
+    # -- bag lifecycle ------------------------------------------------------------------
+    def start(self) -> None:
+        name = self.value('bag_name') or \
+            datetime.datetime.now().strftime('emva_%Y%m%d_%H%M%S_%f')
+        if self.bags:  # a restart never overwrites the previous bag
+            name = f'{name}_{len(self.bags)}'
+        try:
+            path = bag_path(self.value('output_dir'), name)
+            self.bag = BagWriter(path, self.value('max_file_size'), self.value('chunk_size'))
+        except BagError as exc:
+            self.report(str(exc))
+            return
+        for name, msgtype in self._types.items():
+            self.bag.add_topic(name, msgtype)
+        self.bags.append(path)
+        self.get_logger().info(f'recording to {path}')
+
+    def stop(self) -> None:
+        if self.bag is not None:
+            try:
+                path = self.bag.close()
+                self.get_logger().info(f'bag closed: {path}')
+            except OSError as exc:
+                self.report(f'closing {self.bag.path}: {exc}')
+            self.bag = None
+
+    def close(self) -> None:
+        """End of run (shutdown, Ctrl-C, SIGTERM): a valid bag is left behind."""
+        self.stop()
+
+    def report(self, text: str) -> None:
+        self.errors.append(text)
+        self.get_logger().error(text)
+
+    def on_params(self, changes: dict[str, Any]) -> None:
+        if 'recording' in changes:
+            if changes['recording'] and self.bag is None:
+                self.start()
+            elif not changes['recording']:
+                self.stop()
+
+    # -- subscriptions ------------------------------------------------------------------
+    def subscribe_pending(self) -> None:
+        """Subscribe to configured topics whose type is known (or now in the graph)."""
+        if not self._pending:
+            return
+        graph = dict(self.get_topic_names_and_types())
+        for name in list(self._pending):
+            msgtype = topics.TYPES.get(name.lstrip('/')) or topics.TYPES.get(name) or \
+                (graph.get(name) or [None])[0]
+            if msgtype is None:
+                continue
+            sub = self.create_subscription(message_class(msgtype), name,
+                                           self._writer(name), EVENT_QOS, raw=True)
+            self._types[name] = msgtype
+            self._subs.append(sub)
+            self._pending.remove(name)
+            if self.bag is not None:
+                self.bag.add_topic(name, msgtype)
+
+    def _writer(self, name: str):
+        clock = self.get_clock()
+
+        def write(data: bytes) -> None:
+            self.received += 1
+            if self.bag is None:
+                return
+            try:
+                self.bag.write(name, clock.now().nanoseconds, data)
+                self.written += 1
+            except (OSError, BagError) as exc:
+                self.report(f'write to {self.bag.path} failed: {exc}; recording stopped')
+                self.bag = None
+        return write
+
+    def flush(self) -> None:
+        if self.bag is not None:
+            try:
+                self.bag.flush()
+            except OSError as exc:
+                self.report(f'flush of {self.bag.path} failed: {exc}; recording stopped')
+                self.bag = None
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(LoggerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

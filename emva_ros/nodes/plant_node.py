@@ -1,0 +1,205 @@
+"""plant: the EMVA simulator node and the bench's time authority (/clock).
+
+Lockstep: at each control period t_k the plant publishes /clock and emva/state stamped t_k,
+then waits for emva/command (and emva/reference, when a reference publisher exists)
+stamped t_k before it advances. Free-running: a wall timer advances one period at a time
+and the latest command acts when it arrives. The real-time factor paces simulated time
+against wall time (0: as fast as possible, lockstep only).
+"""
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+
+from emva_ros import topics
+from emva_ros.core.controller import ControllerSettings
+from emva_ros.core.events import EventDetector, Sample
+from emva_ros.core.params import load_plant_params
+from emva_ros.core.plant import Plant
+from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, json_msg, run,
+                                   seconds_to_ns, set_stamp, stamp_ns, wall_timer)
+
+
+class PlantNode(ParamNode):
+    """Wraps ``core.plant.Plant``; publishes clock, state, forces, contacts, valve events."""
+
+    PARAMS = (
+        Param('config', 'paper.yaml', 'plant parameter file (bare names: share/emva_ros/config)',
+              read_only=True),
+        Param('control_period', 1e-4, 'control period', 's', 1e-5, 1e-2, read_only=True),
+        Param('real_time_factor', 1.0, 'simulated / wall time; 0 = as fast as possible',
+              '1', 0.0, 100.0),
+        Param('lockstep', True, 'advance only when the command for the period has arrived',
+              read_only=True),
+        Param('start_time', 1.0, 'simulated time of the first period (above 0)', 's',
+              1e-3, 1e6, read_only=True),
+        Param('initial_current', ControllerSettings().hold_current,
+              'upper-coil current of the initial closed pose', 'A', 0.0, 100.0,
+              read_only=True),
+        Param('publish_forces', True, 'publish emva/forces every period'),
+        Param('resend_period', 0.2, 'wall time after which a waiting plant re-sends its '
+              'state (start-up, lost messages)', 's', 0.01, 10.0),
+    )
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('plant', **kwargs)
+        params = load_plant_params(self.value('config'))
+        self.plant = Plant(params, self.value('control_period'))
+        self.plant.reset('closed', current_upper=self.value('initial_current'),
+                         t0=self.value('start_time'))
+        self.detector = EventDetector(params.mechanics.lift)
+        self.pending: dict[str, Any] = {}  # stamp-keyed inputs for the next step
+        self.reference: JointState | None = None
+        self.last_volts = (0.0, 0.0)
+        self.steps = 0
+        self.stale_commands = 0
+        self.events: list[dict] = []
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, LOOP_QOS)
+        self.pub_state = self.create_publisher(JointState, topics.STATE, LOOP_QOS)
+        self.pub_forces = self.create_publisher(Float64MultiArray, topics.FORCES, LOOP_QOS)
+        self.pub_contacts = self.create_publisher(JointState, topics.CONTACTS, EVENT_QOS)
+        self.pub_events = self.create_publisher(String, topics.VALVE_EVENTS, EVENT_QOS)
+        self.create_subscription(JointState, topics.COMMAND, self.on_command, LOOP_QOS)
+        self.create_subscription(JointState, topics.REFERENCE, self.on_reference, LOOP_QOS)
+        self._wall0 = time.monotonic()
+        self._sim0 = self.plant.t
+        self._last_publish = time.monotonic()
+        self._state = JointState(name=list(topics.STATE_NAMES))
+        self._forces = Float64MultiArray()
+        self._forces.layout.dim = [MultiArrayDimension(label=','.join(topics.FORCE_LABELS),
+                                                       size=len(topics.FORCE_LABELS),
+                                                       stride=len(topics.FORCE_LABELS))]
+        if self.value('lockstep'):
+            wall_timer(self, self.value('resend_period'), self.resend)
+        else:
+            rtf = self.value('real_time_factor') or 1.0
+            wall_timer(self, self.plant.period / rtf, self.free_run)
+        self.publish()
+
+    # -- inputs -------------------------------------------------------------------------
+    @property
+    def now_ns(self) -> int:
+        return seconds_to_ns(self.plant.t)
+
+    def on_command(self, msg: JointState) -> None:
+        volts = tuple(msg.effort[:2]) if len(msg.effort) >= 2 else None
+        if volts is None:
+            self.get_logger().warning('command without two efforts ignored')
+            return
+        if not self.value('lockstep'):
+            self.last_volts = volts
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        if stamp != self.now_ns:
+            self.stale_commands += 1
+            self.get_logger().warning(
+                f'command for t={stamp * 1e-9:.6f} s refused: the plant waits for '
+                f't={self.plant.t:.6f} s', throttle_duration_sec=1.0)
+            return
+        self.pending['command'] = volts
+        self.try_step()
+
+    def on_reference(self, msg: JointState) -> None:
+        self.reference = msg
+        if self.value('lockstep') and stamp_ns(msg.header.stamp) == self.now_ns:
+            self.pending['reference'] = msg
+            self.try_step()
+
+    def try_step(self) -> None:
+        need_ref = self.count_publishers(topics.REFERENCE) > 0
+        if 'command' not in self.pending or (need_ref and 'reference' not in self.pending):
+            return
+        volts = self.pending.pop('command')
+        self.pending.pop('reference', None)
+        self.advance(volts)
+
+    # -- stepping -----------------------------------------------------------------------
+    def free_run(self) -> None:
+        self.advance(self.last_volts)
+
+    def advance(self, volts: tuple[float, float]) -> None:
+        ref = self.reference
+        p_cyl = ref.position[2] if ref is not None and len(ref.position) > 2 else None
+        impacts = self.plant.step(volts[0], volts[1], p_cyl)
+        self.steps += 1
+        for imp in impacts:
+            msg = JointState(name=[imp.surface], velocity=[imp.speed])
+            set_stamp(msg.header.stamp, seconds_to_ns(imp.time))
+            self.pub_contacts.publish(msg)
+        if ref is not None and len(ref.position) >= 5:
+            self.detect(ref, impacts)
+        self.pace()
+        self.publish()
+
+    def detect(self, ref: JointState, impacts: list) -> None:
+        s = self.plant.signals()
+        y = self.plant.y
+        crank_deg = ref.position[0] * 57.29577951308232
+        sample = Sample(self.plant.t, crank_deg, ref.velocity[0] * 9.549296585513721,
+                        int(ref.position[4]), ref.position[3] > 0.5, s.lift, ref.position[1],
+                        s.gap_upper, s.gap_lower, s.current_upper, s.current_lower,
+                        sum(self.plant.energy), y[8] + y[9])
+        for ev in self.detector.update(sample, impacts):
+            self.publish_event(ev)
+
+    def publish_event(self, ev) -> None:
+        payload = ev.as_dict()
+        self.events.append(payload)
+        self.pub_events.publish(json_msg(payload))
+
+    def pace(self) -> None:
+        rtf = self.value('real_time_factor')
+        if rtf <= 0.0 or not self.value('lockstep'):
+            return
+        ahead = (self.plant.t - self._sim0) / rtf - (time.monotonic() - self._wall0)
+        if ahead > 1e-3:
+            time.sleep(ahead)
+
+    def publish(self) -> None:
+        """Publish /clock, the state and (optionally) the forces for the current t_k."""
+        ns = self.now_ns
+        clock = Clock()
+        set_stamp(clock.clock, ns)
+        self.pub_clock.publish(clock)
+        s = self.plant.signals(cylinder_pressure=self._cylinder_pressure())
+        msg = self._state
+        set_stamp(msg.header.stamp, ns)
+        vu, vl = self.plant.applied
+        msg.position = [s.x_a, s.x_v, s.current_upper, s.current_lower]
+        msg.velocity = [s.v_a, s.v_v, s.flux_upper, s.flux_lower]
+        msg.effort = [s.force_lower - s.force_upper, s.gas, vu, vl]
+        self.pub_state.publish(msg)
+        if self.value('publish_forces'):
+            m = self.plant.params.mechanics
+            inertia = -(m.m_a * s.a_a + m.m_v * s.a_v)  # eq (14), d'Alembert
+            self._forces.data = [s.force_upper, s.force_lower, s.spring_upper, s.spring_lower,
+                                 s.stem, s.friction, s.gas, s.contact_upper, s.contact_lower,
+                                 s.contact_seat, s.a_a, s.a_v, inertia]
+            self.pub_forces.publish(self._forces)
+        self._last_publish = time.monotonic()
+
+    def _cylinder_pressure(self) -> float | None:
+        ref = self.reference
+        return ref.position[2] if ref is not None and len(ref.position) > 2 else None
+
+    def resend(self) -> None:
+        """Lockstep: nothing arrived for a while (start-up, lost message): re-send t_k."""
+        if time.monotonic() - self._last_publish >= self.value('resend_period'):
+            self.publish()
+
+    def close(self) -> None:
+        """Close the valve-event record in progress (end of run)."""
+        for ev in self.detector.flush():
+            self.publish_event(ev)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(PlantNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,97 @@
+"""reference: crank speed and angle, valve timing, lift profile and cylinder pressure.
+
+Publishes emva/reference once per plant period, stamped like the plant state it answers
+(lockstep), from ``core.reference.EngineReference``. Speed, timing and profile are live
+parameters (``rpm`` with ``rpm_ramp``, ``open_deg``, ``close_deg``, ``profile``, ...).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from typing import Any
+
+from sensor_msgs.msg import JointState
+
+from emva_ros import topics
+from emva_ros.core.params import load_plant_params
+from emva_ros.core.reference import PROFILES, EngineReference, EngineSettings
+from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, run, stamp_ns
+
+_D = EngineSettings()
+LIVE = (
+    Param('rpm', _D.rpm, 'target crank speed', 'rpm', 100.0, 12000.0),
+    Param('rpm_ramp', _D.rpm_ramp, 'crank acceleration toward rpm (0: jump)', 'rpm/s',
+          0.0, 1e6),
+    Param('open_deg', _D.open_deg, 'valve opening command', 'crank deg', 0.0, 720.0),
+    Param('close_deg', _D.close_deg, 'valve closing command', 'crank deg', 0.0, 720.0),
+    Param('profile', _D.profile, 'lift reference profile', choices=PROFILES),
+    Param('transition_time', _D.transition_time, 'duration of a bi-positional transition',
+          's', 1e-4, 0.1),
+    Param('smooth_ramp_deg', _D.smooth_ramp_deg, 'ramp of the smooth (Fig 8) profile',
+          'crank deg', 1.0, 360.0),
+    Param('intake_pressure', _D.intake_pressure, 'manifold pressure', 'Pa', 1e3, 1e7),
+    Param('exhaust_pressure', _D.exhaust_pressure, 'exhaust back-pressure', 'Pa', 1e3, 1e7),
+    Param('compression_ratio', _D.compression_ratio, 'compression ratio', '1', 2.0, 30.0),
+    Param('polytropic_index', _D.polytropic_index, 'polytropic index', '1', 1.0, 1.67),
+    Param('peak_pressure', _D.peak_pressure, 'firing peak pressure', 'Pa', 1e4, 3e7),
+)
+
+
+class ReferenceNode(ParamNode):
+    """Answers each plant state with the engine reference at the same instant."""
+
+    PARAMS = (Param('config', 'paper.yaml', 'plant parameter file (for the lift)',
+                    read_only=True),
+              Param('start_crank_deg', 0.0, 'crank angle at the first period', 'crank deg',
+                    0.0, 720.0, read_only=True)) + LIVE
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('reference', **kwargs)
+        lift = load_plant_params(self.value('config')).mechanics.lift
+        names = {f.name for f in fields(EngineSettings)}
+        settings = EngineSettings(lift=lift, **{p.name: self.value(p.name) for p in LIVE
+                                                if p.name in names})
+        self.engine: EngineReference | None = None
+        self.settings = settings
+        self.last_ns: int | None = None
+        self.msg = JointState(name=list(topics.REFERENCE_NAMES))
+        self.pub = self.create_publisher(JointState, topics.REFERENCE, LOOP_QOS)
+        self.create_subscription(JointState, topics.STATE, self.on_state, LOOP_QOS)
+
+    def on_params(self, changes: dict[str, Any]) -> None:
+        live = {k: v for k, v in changes.items() if k in {p.name for p in LIVE}}
+        if not live:
+            return
+        if self.engine is not None:
+            self.engine.update(**live)
+        self.settings = self.engine.settings if self.engine else \
+            EngineSettings(**{**self.settings.__dict__, **live})
+
+    def on_state(self, state: JointState) -> None:
+        ns = stamp_ns(state.header.stamp)
+        if self.engine is None:
+            self.engine = EngineReference(self.settings, self.value('start_crank_deg'),
+                                          ns * 1e-9)
+            sample = self.engine.sample()
+        elif ns > self.last_ns:
+            sample = self.engine.step((ns - self.last_ns) * 1e-9)
+        elif ns == self.last_ns:
+            self.pub.publish(self.msg)  # the plant re-sent t_k: answer again
+            return
+        else:
+            return
+        self.last_ns = ns
+        m = self.msg
+        m.header.stamp = state.header.stamp
+        m.position = [math.radians(sample.crank_deg), sample.lift, sample.cylinder_pressure,
+                      1.0 if sample.valve_open else 0.0, float(sample.cycle)]
+        m.velocity = [sample.rpm * math.pi / 30.0, sample.lift_rate, 0.0, 0.0, 0.0]
+        self.pub.publish(m)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(ReferenceNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
