@@ -155,10 +155,34 @@ class Bench:
             interrupted = True
         wall = time.monotonic() - wall0
         sim = self.plant.plant.t - sim0
+        if not interrupted:
+            self.drain()
         if not self.quiet:
             self.progress(wall, sim)
             print(file=sys.stderr)
         return self.finish(wall, sim, interrupted)
+
+    def sent(self) -> dict[str, int]:
+        """Messages published per recorded topic by the bench nodes."""
+        logger = self.nodes['logger']
+        total: dict[str, int] = {}
+        for node in self.nodes.values():
+            for topic, n in node.sent.items():
+                if topic in logger._types:
+                    total[topic] = total.get(topic, 0) + n
+        return total
+
+    def drain(self, timeout: float = 5.0) -> bool:
+        """Stop stepping and spin until the logger has every published message."""
+        self.plant.paused = True
+        self.plant.close()  # the event record in progress
+        logger = self.nodes['logger']
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and self.context.ok():
+            if dict(logger.written_by_topic) == self.sent():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return False
 
     def progress(self, wall: float, sim: float) -> None:
         c, n = self.cycle(), self.settings['cycles']
@@ -172,10 +196,11 @@ class Bench:
 
     def finish(self, wall: float, sim: float, interrupted: bool) -> dict[str, Any]:
         """Close events and the bag, shut ROS down, write summary.json."""
-        try:
-            self.plant.close()
-        except Exception:  # noqa: BLE001 - publishing after Ctrl-C may fail; events kept
-            pass
+        if interrupted:
+            try:
+                self.plant.close()
+            except Exception:  # noqa: BLE001 - publishing after Ctrl-C may fail; events kept
+                pass
         logger = self.nodes['logger']
         logger.close()
         for node in self.nodes.values():
@@ -194,6 +219,7 @@ class Bench:
             'control_steps': self.plant.steps,
             'bag': str(logger.bags[0]) if logger.bags else None,
             'bag_messages': logger.written, 'logger_errors': logger.errors,
+            'published': self.sent(), 'recorded': dict(logger.written_by_topic),
             'stale_commands': self.plant.stale_commands,
             'events': events, 'totals': totals,
         }

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections import Counter
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
@@ -69,6 +70,17 @@ class Param:
         return None
 
 
+class CountingPublisher:
+    """Wraps an rclpy publisher; counts each publish under the topic's full name."""
+
+    def __init__(self, pub: Any, counter: Counter, name: str) -> None:
+        self.pub, self.counter, self.name = pub, counter, name
+
+    def publish(self, msg: Any) -> None:
+        self.pub.publish(msg)
+        self.counter[self.name] += 1
+
+
 class ParamNode(Node):
     """A Node whose parameters are declared from ``Param`` specs and checked on set.
 
@@ -80,10 +92,16 @@ class ParamNode(Node):
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
+        self.sent: Counter[str] = Counter()
         self._specs = {p.name: p for p in self.PARAMS}
         for p in self.PARAMS:
             self.declare_parameter(p.name, p.default, p.descriptor())
         self.add_on_set_parameters_callback(self._on_set)
+
+    def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> 'CountingPublisher':
+        """A publisher that counts what it sends (``self.sent[absolute topic]``)."""
+        return CountingPublisher(self.create_publisher(msg_type, topic, qos), self.sent,
+                                 self.resolve_topic_name(topic))
 
     def value(self, name: str) -> Any:
         """Current value of a declared parameter."""

@@ -70,8 +70,8 @@ class ControllerNode(ParamNode):
         self.reference: JointState | None = None
         self.answered: int | None = None
         self.cmd = JointState(name=list(topics.COMMAND_NAMES))
-        self.pub = self.create_publisher(JointState, topics.COMMAND, LOOP_QOS)
-        self.pub_events = self.create_publisher(String, topics.CONTROLLER_EVENTS, EVENT_QOS)
+        self.pub = self.publisher(JointState, topics.COMMAND, LOOP_QOS)
+        self.pub_events = self.publisher(String, topics.CONTROLLER_EVENTS, EVENT_QOS)
         self.create_subscription(JointState, topics.STATE, self.on_state, LOOP_QOS)
         self.create_subscription(JointState, topics.REFERENCE, self.on_reference, LOOP_QOS)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import datetime
 import importlib
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,7 @@ class LoggerNode(ParamNode):
         self.bags: list[Path] = []
         self.received = 0
         self.written = 0
+        self.written_by_topic: Counter[str] = Counter()
         self.errors: list[str] = []
         self._types: dict[str, str] = {}  # subscribed topic -> type
         self._subs = []
@@ -128,6 +130,7 @@ class LoggerNode(ParamNode):
             try:
                 self.bag.write(name, clock.now().nanoseconds, data)
                 self.written += 1
+                self.written_by_topic[name] += 1
             except (OSError, BagError) as exc:
                 self.report(f'write to {self.bag.path} failed: {exc}; recording stopped')
                 self.bag = None

@@ -56,13 +56,14 @@ class PlantNode(ParamNode):
         self.reference: JointState | None = None
         self.last_volts = (0.0, 0.0)
         self.steps = 0
+        self.paused = False  # the bench stops stepping to drain in-flight messages
         self.stale_commands = 0
         self.events: list[dict] = []
-        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, LOOP_QOS)
-        self.pub_state = self.create_publisher(JointState, topics.STATE, LOOP_QOS)
-        self.pub_forces = self.create_publisher(Float64MultiArray, topics.FORCES, LOOP_QOS)
-        self.pub_contacts = self.create_publisher(JointState, topics.CONTACTS, EVENT_QOS)
-        self.pub_events = self.create_publisher(String, topics.VALVE_EVENTS, EVENT_QOS)
+        self.pub_clock = self.publisher(Clock, topics.CLOCK, LOOP_QOS)
+        self.pub_state = self.publisher(JointState, topics.STATE, LOOP_QOS)
+        self.pub_forces = self.publisher(Float64MultiArray, topics.FORCES, LOOP_QOS)
+        self.pub_contacts = self.publisher(JointState, topics.CONTACTS, EVENT_QOS)
+        self.pub_events = self.publisher(String, topics.VALVE_EVENTS, EVENT_QOS)
         self.create_subscription(JointState, topics.COMMAND, self.on_command, LOOP_QOS)
         self.create_subscription(JointState, topics.REFERENCE, self.on_reference, LOOP_QOS)
         self._wall0 = time.monotonic()
@@ -110,6 +111,8 @@ class PlantNode(ParamNode):
             self.try_step()
 
     def try_step(self) -> None:
+        if self.paused:
+            return
         need_ref = self.count_publishers(topics.REFERENCE) > 0
         if 'command' not in self.pending or (need_ref and 'reference' not in self.pending):
             return
@@ -119,7 +122,8 @@ class PlantNode(ParamNode):
 
     # -- stepping -----------------------------------------------------------------------
     def free_run(self) -> None:
-        self.advance(self.last_volts)
+        if not self.paused:
+            self.advance(self.last_volts)
 
     def advance(self, volts: tuple[float, float]) -> None:
         ref = self.reference
@@ -188,7 +192,7 @@ class PlantNode(ParamNode):
 
     def resend(self) -> None:
         """Lockstep: nothing arrived for a while (start-up, lost message): re-send t_k."""
-        if time.monotonic() - self._last_publish >= self.value('resend_period'):
+        if not self.paused and time.monotonic() - self._last_publish >= self.value('resend_period'):
             self.publish()
 
     def close(self) -> None:

@@ -55,7 +55,7 @@ class ReferenceNode(ParamNode):
         self.settings = settings
         self.last_ns: int | None = None
         self.msg = JointState(name=list(topics.REFERENCE_NAMES))
-        self.pub = self.create_publisher(JointState, topics.REFERENCE, LOOP_QOS)
+        self.pub = self.publisher(JointState, topics.REFERENCE, LOOP_QOS)
         self.create_subscription(JointState, topics.STATE, self.on_state, LOOP_QOS)
 
     def on_params(self, changes: dict[str, Any]) -> None:

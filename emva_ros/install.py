@@ -1,0 +1,48 @@
+"""Put the package's executables where ``ros2 run`` looks: ``<prefix>/lib/emva_ros/``.
+
+colcon does this through setup.cfg; a pip install into a venv puts console scripts in
+``bin/`` instead, which ros2run never searches. ``python -m emva_ros.install`` writes a
+launcher per console script into ``<sys.prefix>/lib/emva_ros/`` (same interpreter, same
+entry point). The names come from the installed package metadata (setup.py's list).
+"""
+from __future__ import annotations
+
+import stat
+import sys
+from importlib.metadata import distribution
+from pathlib import Path
+
+PACKAGE = 'emva_ros'
+LAUNCHER = """#!{python}
+# emva_ros executable '{name}' (written by python -m emva_ros.install)
+import sys
+from {module} import {func}
+if __name__ == '__main__':
+    sys.exit({func}())
+"""
+
+
+def executables() -> dict[str, str]:
+    """name -> 'module:function' of the installed console scripts."""
+    eps = distribution(PACKAGE).entry_points
+    return {ep.name: ep.value for ep in eps if ep.group == 'console_scripts'}
+
+
+def install(prefix: Path = Path(sys.prefix)) -> list[Path]:
+    """Write the launchers; return their paths."""
+    target = prefix / 'lib' / PACKAGE
+    target.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, value in sorted(executables().items()):
+        module, func = value.split(':')
+        path = target / name
+        path.write_text(LAUNCHER.format(python=sys.executable, name=name, module=module,
+                                        func=func))
+        path.chmod(path.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+        written.append(path)
+    return written
+
+
+if __name__ == '__main__':
+    for p in install():
+        print(p)

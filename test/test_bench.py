@@ -1,0 +1,141 @@
+"""The node suite in-process (issue 3): closed loop, bag, determinism, pacing, swaps.
+
+Each bench builds its own rclpy Context; DDS stays on loopback with this session's
+random domain id (test/conftest.py).
+"""
+import time
+from pathlib import Path
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+from emva_ros.bench import Bench, load_settings
+
+
+def make_bench(tmp_path: Path, name: str, **settings) -> Bench:
+    s = load_settings('bench.yaml')
+    s.update(settings)
+    run_dir = tmp_path / name
+    run_dir.mkdir()
+    return Bench(s, run_dir, quiet=True)
+
+
+def read_bag(path: Path) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = {}
+    with AnyReader([path]) as reader:
+        for conn, _, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)  # every message must decode
+            out.setdefault(conn.topic, []).append(bytes(raw))
+    return out
+
+
+def test_closed_loop_five_cycles_and_the_bag_holds_every_message(tmp_path):
+    bench = make_bench(tmp_path, 'run', controller='open_loop', cycles=5)
+    summary = bench.run()
+    events = summary['events']
+    assert [e['kind'] for e in events] == ['opening', 'closing'] * 5
+    assert not any(e['missed'] for e in events)
+    assert summary['totals']['missed_catches'] == 0
+    bag = read_bag(Path(summary['bag']))
+    assert {t: len(m) for t, m in bag.items()} == summary['published']
+    assert len(bag['/emva/valve_events']) == 10
+    assert summary['published']['/emva/state'] >= summary['control_steps']
+
+
+def test_two_lockstep_runs_give_identical_state_sequences(tmp_path):
+    bags = []
+    for name in ('a', 'b'):
+        summary = make_bench(tmp_path, name, controller='open_loop', cycles=1).run()
+        bags.append(read_bag(Path(summary['bag'])))
+    a, b = bags
+    # re-sends at start-up repeat t_0; compare the sequence of distinct states
+    dedup = lambda msgs: [m for i, m in enumerate(msgs) if i == 0 or m != msgs[i - 1]]  # noqa
+    sa, sb = dedup(a['/emva/state']), dedup(b['/emva/state'])
+    assert len(sa) > 300 and sa == sb
+    assert a['/emva/valve_events'] == b['/emva/valve_events']
+
+
+def test_paced_run_never_runs_ahead_of_wall_time(tmp_path):
+    factor = 0.05
+    bench = make_bench(tmp_path, 'paced', controller='open_loop', cycles=1,
+                       real_time_factor=factor)
+    plant = bench.plant
+    samples = []
+    wall0, sim0 = time.monotonic(), plant.plant.t
+    while plant.plant.t - sim0 < 0.01:  # 100 periods, 0.2 s of wall time
+        bench.executor.spin_once(timeout_sec=0.05)
+        samples.append((time.monotonic() - wall0, plant.plant.t - sim0))
+    bench.finish(0.0, 0.0, False)
+    assert samples[-1][1] >= 0.01
+    for wall, sim in samples:
+        # the plant sleeps off any lead over 1 ms; one period of slack for the last step
+        assert sim <= factor * (wall + 2e-3) + plant.plant.period
+
+
+def _jumps_around(t_switch, commands, span=10):
+    """(change of commanded voltage at the swap, largest change in the +-span periods
+    around it without a swap) [V], both coils."""
+    k = min(range(len(commands)), key=lambda i: abs(commands[i][0] - t_switch))
+    d = [max(abs(commands[i + 1][1][j] - commands[i][1][j]) for j in (0, 1))
+         for i in range(k - span, k + span)]
+    return d[span], max(d[:span] + d[span + 1:])
+
+
+def test_live_controller_swap_through_the_parameter_service(tmp_path):
+    """pid -> lqr -> open_loop while running; an invalid name is refused and changes
+    nothing. Bumpless: at each swap the command moves no more than it does in the
+    periods around it (the new law's demand is blended from the old one's)."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    bench = make_bench(tmp_path, 'swap', controller='pid', cycles=6)
+    ctl_node = bench.nodes['controller']
+    client = ctl_node.create_client(SetParameters, '/controller/set_parameters')
+    assert client.wait_for_service(timeout_sec=5.0)
+
+    def set_type(name: str):
+        fut = client.call_async(SetParameters.Request(
+            parameters=[Parameter('controller_type', value=name).to_parameter_msg()]))
+        while not fut.done():
+            bench.executor.spin_once(timeout_sec=0.05)
+        return fut.result().results[0]
+
+    commands = []  # (t, volts) as the plant receives them
+    orig = bench.plant.advance
+
+    def recording_advance(volts):
+        commands.append((bench.plant.plant.t, tuple(volts)))
+        orig(volts)
+    bench.plant.advance = recording_advance
+
+    def run_until(cycle):
+        while bench.cycle() < cycle:
+            bench.executor.spin_once(timeout_sec=0.05)
+
+    run_until(1.0 + 50.0 / 720.0)  # 40 deg after the opening command: in flight
+    assert ctl_node.ctl.phase == 'opening'
+    result = set_type('lqr')
+    assert result.successful
+    t_lqr = bench.plant.plant.t
+    assert ctl_node.ctl.blend is not None  # mid-flight: the demand is being blended
+    run_until(3.0)
+    bad = set_type('bogus')
+    assert not bad.successful and 'controller_type' in bad.reason and 'bogus' in bad.reason
+    assert ctl_node.ctl.law.name == 'lqr' and ctl_node.value('controller_type') == 'lqr'
+    result = set_type('open_loop')
+    assert result.successful
+    t_ol = bench.plant.plant.t
+    run_until(6.0)
+    summary = bench.finish(0.0, 0.0, False)
+    assert [s.new for s in ctl_node.ctl.switches] == ['lqr', 'open_loop']
+    switch_events = read_bag(Path(summary['bag']))['/emva/controller_events']
+    assert len(switch_events) == 2
+    # after the return to open loop every transition is caught
+    late = [e for e in summary['events'] if e['command_time_s'] > t_ol + 0.005]
+    assert len(late) >= 4 and not any(e['missed'] for e in late)
+    # the valve kept moving in every cycle
+    cycles = {e['cycle'] for e in summary['events'] if e['transition_time_ms'] is not None}
+    assert cycles >= set(range(6))
+    for t in (t_lqr, t_ol):
+        at_swap, around = _jumps_around(t, commands)
+        assert at_swap <= around + 0.05, (t, at_swap, around)
