@@ -72,19 +72,10 @@ def test_paced_run_never_runs_ahead_of_wall_time(tmp_path):
         assert sim <= factor * (wall + 2e-3) + plant.plant.period
 
 
-def _jumps_around(t_switch, commands, span=10):
-    """(change of commanded voltage at the swap, largest change in the +-span periods
-    around it without a swap) [V], both coils."""
-    k = min(range(len(commands)), key=lambda i: abs(commands[i][0] - t_switch))
-    d = [max(abs(commands[i + 1][1][j] - commands[i][1][j]) for j in (0, 1))
-         for i in range(k - span, k + span)]
-    return d[span], max(d[:span] + d[span + 1:])
-
-
 def test_live_controller_swap_through_the_parameter_service(tmp_path):
     """pid -> lqr -> open_loop while running; an invalid name is refused and changes
-    nothing. Bumpless: at each swap the command moves no more than it does in the
-    periods around it (the new law's demand is blended from the old one's)."""
+    nothing, the valve keeps opening and closing. Both swaps happen in flight, where the
+    demand is blended (the blend itself is verified exactly in test_controller.py)."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
@@ -100,13 +91,7 @@ def test_live_controller_swap_through_the_parameter_service(tmp_path):
             bench.executor.spin_once(timeout_sec=0.05)
         return fut.result().results[0]
 
-    commands = []  # (t, volts) as the plant receives them
-    orig = bench.plant.advance
-
-    def recording_advance(volts):
-        commands.append((bench.plant.plant.t, tuple(volts)))
-        orig(volts)
-    bench.plant.advance = recording_advance
+    ctl = ctl_node.ctl
 
     def run_until(cycle):
         while bench.cycle() < cycle:
@@ -118,13 +103,15 @@ def test_live_controller_swap_through_the_parameter_service(tmp_path):
     assert result.successful
     t_lqr = bench.plant.plant.t
     assert ctl_node.ctl.blend is not None  # mid-flight: the demand is being blended
-    run_until(3.0)
+    run_until(2.0 + 260.0 / 720.0)  # 30 deg after the closing command: in flight
+    assert ctl_node.ctl.phase == 'closing'
     bad = set_type('bogus')
     assert not bad.successful and 'controller_type' in bad.reason and 'bogus' in bad.reason
     assert ctl_node.ctl.law.name == 'lqr' and ctl_node.value('controller_type') == 'lqr'
     result = set_type('open_loop')
     assert result.successful
     t_ol = bench.plant.plant.t
+    assert ctl.blend is not None
     run_until(6.0)
     summary = bench.finish(0.0, 0.0, False)
     assert [s.new for s in ctl_node.ctl.switches] == ['lqr', 'open_loop']
@@ -136,6 +123,5 @@ def test_live_controller_swap_through_the_parameter_service(tmp_path):
     # the valve kept moving in every cycle
     cycles = {e['cycle'] for e in summary['events'] if e['transition_time_ms'] is not None}
     assert cycles >= set(range(6))
-    for t in (t_lqr, t_ol):
-        at_swap, around = _jumps_around(t, commands)
-        assert at_swap <= around + 0.05, (t, at_swap, around)
+    assert ctl.switches[0].t == pytest.approx(t_lqr, abs=2e-4)
+    assert ctl.switches[1].t == pytest.approx(t_ol, abs=2e-4)

@@ -20,6 +20,7 @@ Directions: ``d = +1`` for an opening (toward the lower face), ``-1`` for a clos
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -70,6 +71,25 @@ class ControllerSettings:
     capture_gap: float = 6e-4        # m, gap at which the flight hands over to holding
     catch_timeout: float = 8e-3      # s, flight time after which the catch is abandoned
     blend_time: float = 1e-3         # s, bumpless blend after a law swap
+
+    def __post_init__(self) -> None:
+        positive = ('hold_current', 'flux_beta', 'pid_tf', 'lqr_q', 'lqr_r', 'landing_speed',
+                    'capture_gap', 'catch_timeout', 'blend_time')
+        for name in positive:
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f'{name} must be a positive number, got {v!r}')
+        for name in ('catch_current', 'catch_delay', 'pid_kp', 'pid_ki', 'pid_kd',
+                     'pid_i_limit'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f'{name} must be a number >= 0, got {v!r}')
+        if self.lqr_gain_source not in ('paper', 'design'):
+            raise ValueError(f"lqr_gain_source must be 'paper' or 'design', "
+                             f'got {self.lqr_gain_source!r}')
+        if self.lqr_output not in ('state', 'armature', 'valve'):
+            raise ValueError(f'lqr_output must be state, armature or valve, '
+                             f'got {self.lqr_output!r}')
 
 
 @dataclass

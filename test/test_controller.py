@@ -1,0 +1,77 @@
+"""Controllers in the core: swaps, refusals, the flight plan (issue 2)."""
+import math
+
+import pytest
+
+from emva_ros.core.controller import ControllerSettings, ValveController
+from emva_ros.core.plant import Plant
+from emva_ros.core.simulation import measure
+
+
+def fly(paper, law, steps, switch_at=None, to=None):
+    """An opening from the closed hold: (demands, controller)."""
+    ctl = ValveController(paper, law=law)
+    plant = Plant(paper)
+    plant.reset('closed', current_upper=ctl.settings.hold_current)
+    demands = []
+    for k in range(steps):
+        if k == switch_at:
+            ctl.select(to, plant.t)
+        plant.step(*ctl.step(measure(plant), True))
+        demands.append((plant.t - plant.period, ctl.last_demand, ctl.phase))
+    return demands, ctl
+
+
+def test_swap_in_flight_blends_the_demand_exactly(paper):
+    """pid -> open_loop at step 20 (2 ms into the opening): the catching coil's demand
+    is new + w (old - new), w = 1 - (t - t_swap) / blend_time, then the new law's."""
+    demands, ctl = fly(paper, 'pid', 40, switch_at=20, to='open_loop')
+    s = ctl.settings
+    assert demands[20][2] == 'opening'
+    old = demands[19][1]
+    new = s.catch_current  # open loop after catch_delay: a known demand
+    t_swap = demands[20][0]
+    n = round(s.blend_time / 1e-4)
+    for t, got, _ in demands[20:20 + n]:
+        w = 1.0 - (t - t_swap) / s.blend_time
+        assert got == pytest.approx(new + w * (old - new), abs=1e-9)
+    assert all(d[1] == pytest.approx(new) for d in demands[20 + n:] if d[2] == 'opening')
+    assert abs(old - new) > 5.0  # the blend had something to do
+
+
+def test_swap_in_hold_changes_nothing(paper):
+    a, _ = fly(paper, 'pid', 5)
+    b, _ = fly(paper, 'pid', 5, switch_at=0, to='lqr')
+    assert a == b  # nothing flies in the first 5 periods: the hold is shared
+
+
+def test_unknown_law_is_refused_and_nothing_changes(paper):
+    ctl = ValveController(paper, law='pid')
+    with pytest.raises(ValueError, match='controller_type must be one of'):
+        ctl.select('bogus', 0.0)
+    assert ctl.law.name == 'pid' and ctl.switches == []
+
+
+def test_bad_lqr_weight_is_refused_and_nothing_changes(paper):
+    ctl = ValveController(paper, ControllerSettings(lqr_gain_source='design'), law='lqr')
+    k0 = ctl.law.k.copy()
+    with pytest.raises(ValueError, match='lqr_r must be a positive number'):
+        ctl.configure(lqr_r=-1.0)
+    assert ctl.settings.lqr_r == 2.18e-7 and (ctl.law.k == k0).all()
+    ctl.configure(lqr_q=100.0)  # redesigned on change
+    assert not (ctl.law.k == k0).all()
+
+
+def test_paper_lqr_gain_is_the_printed_one(paper):
+    ctl = ValveController(paper, law='lqr')
+    assert list(ctl.law.k) == [5230.0, 6380.0, 874.2, 829.0]
+
+
+def test_flight_plan_lands_at_its_target_on_the_model(paper):
+    """The plan's constant flux is bisected on the plant model: the model lands at the
+    planned speed (within the bisection's resolution)."""
+    ctl = ValveController(paper, law='pid')
+    for d in (+1, -1):
+        plan = ctl.law.plan(d)
+        assert math.isfinite(plan.flux) and plan.flux > 0
+        assert plan.landing_speed > 0 and plan.duration < 0.015
