@@ -165,7 +165,10 @@ def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
             executor = EventsExecutor()
             executor.add_node(node)
             try:
-                executor.spin()
+                # EventsExecutor.spin() does not return when SIGINT shuts the context
+                # down; short spins notice it within 0.1 s
+                while rclpy.ok():
+                    executor.spin_once(timeout_sec=0.1)
             finally:
                 close = getattr(node, 'close', None)
                 if close:
