@@ -125,3 +125,24 @@ def test_live_controller_swap_through_the_parameter_service(tmp_path):
     assert cycles >= set(range(6))
     assert ctl.switches[0].t == pytest.approx(t_lqr, abs=2e-4)
     assert ctl.switches[1].t == pytest.approx(t_ol, abs=2e-4)
+
+
+def test_bad_commands_are_rejected_or_clamped_and_reported(tmp_path):
+    from sensor_msgs.msg import JointState
+    bench = make_bench(tmp_path, 'faults', controller='open_loop', cycles=1)
+    plant = bench.plant
+    faults = []
+    sub = plant.create_subscription(
+        __import__('std_msgs.msg', fromlist=['String']).String, 'emva/faults',
+        lambda m: faults.append(m.data), 10)
+    assert plant.checked_volts(JointState(effort=[float('nan'), 0.0])) is None
+    assert plant.checked_volts(JointState(effort=[100.0, -100.0])) == (24.0, -24.0)
+    assert plant.checked_volts(JointState(effort=[1.0])) is None
+    assert plant.rejected_commands == 1
+    end = time.monotonic() + 5
+    while len(faults) < 3 and time.monotonic() < end:
+        bench.executor.spin_once(timeout_sec=0.05)
+    kinds = [__import__('json').loads(f)['kind'] for f in faults]
+    assert kinds == ['command_non_finite', 'command_clamped', 'command_malformed']
+    plant.destroy_subscription(sub)
+    bench.finish(0.0, 0.0, False)

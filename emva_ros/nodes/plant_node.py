@@ -8,6 +8,7 @@ against wall time (0: as fast as possible, lockstep only).
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -58,12 +59,14 @@ class PlantNode(ParamNode):
         self.steps = 0
         self.paused = False  # the bench stops stepping to drain in-flight messages
         self.stale_commands = 0
+        self.rejected_commands = 0
         self.events: list[dict] = []
         self.pub_clock = self.publisher(Clock, topics.CLOCK, LOOP_QOS)
         self.pub_state = self.publisher(JointState, topics.STATE, LOOP_QOS)
         self.pub_forces = self.publisher(Float64MultiArray, topics.FORCES, LOOP_QOS)
         self.pub_contacts = self.publisher(JointState, topics.CONTACTS, EVENT_QOS)
         self.pub_events = self.publisher(String, topics.VALVE_EVENTS, EVENT_QOS)
+        self.pub_faults = self.publisher(String, topics.FAULTS, EVENT_QOS)
         self.create_subscription(JointState, topics.COMMAND, self.on_command, LOOP_QOS)
         self.create_subscription(JointState, topics.REFERENCE, self.on_reference, LOOP_QOS)
         self._wall0 = time.monotonic()
@@ -87,9 +90,8 @@ class PlantNode(ParamNode):
         return seconds_to_ns(self.plant.t)
 
     def on_command(self, msg: JointState) -> None:
-        volts = tuple(msg.effort[:2]) if len(msg.effort) >= 2 else None
+        volts = self.checked_volts(msg)
         if volts is None:
-            self.get_logger().warning('command without two efforts ignored')
             return
         if not self.value('lockstep'):
             self.last_volts = volts
@@ -103,6 +105,28 @@ class PlantNode(ParamNode):
             return
         self.pending['command'] = volts
         self.try_step()
+
+    def checked_volts(self, msg: JointState) -> tuple[float, float] | None:
+        """Command voltages, or None (rejected). Non-finite: rejected and counted;
+        beyond the supply: clamped. Both publish a fault event."""
+        if len(msg.effort) < 2:
+            self.fault('command_malformed', f'{len(msg.effort)} efforts, expected 2')
+            return None
+        volts = (float(msg.effort[0]), float(msg.effort[1]))
+        if not all(math.isfinite(v) for v in volts):
+            self.rejected_commands += 1
+            self.fault('command_non_finite', f'voltages {volts} rejected')
+            return None
+        vs = self.plant.supply
+        if any(abs(v) > vs for v in volts):
+            self.fault('command_clamped', f'voltages {volts} clamped to +-{vs} V')
+            volts = tuple(min(max(v, -vs), vs) for v in volts)
+        return volts
+
+    def fault(self, kind: str, detail: str) -> None:
+        """Publish and log a fault event."""
+        self.pub_faults.publish(json_msg({'t': self.plant.t, 'kind': kind, 'detail': detail}))
+        self.get_logger().warning(f'{kind}: {detail}', throttle_duration_sec=1.0)
 
     def on_reference(self, msg: JointState) -> None:
         self.reference = msg
