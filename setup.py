@@ -10,6 +10,7 @@ EXECUTABLES = {
     'controller': 'emva_ros.nodes.controller_node:main',
     'logger': 'emva_ros.nodes.logger_node:main',
     'bench': 'emva_ros.bench:main',
+    'report': 'emva_ros.report:main',
 }
 
 setup(

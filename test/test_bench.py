@@ -146,3 +146,17 @@ def test_bad_commands_are_rejected_or_clamped_and_reported(tmp_path):
     assert kinds == ['command_non_finite', 'command_clamped', 'command_malformed']
     plant.destroy_subscription(sub)
     bench.finish(0.0, 0.0, False)
+
+
+def test_report_from_a_recorded_bag_has_every_figure_and_event(tmp_path):
+    from emva_ros.report import FIGURES, write_report
+    summary = make_bench(tmp_path, 'rep', controller='open_loop', cycles=1).run()
+    report = write_report(summary['bag'], tmp_path / 'report')
+    for name in FIGURES:
+        assert (tmp_path / 'report' / f'{name}.png').stat().st_size > 5000, name
+    text = report.read_text()
+    rows = [ln for ln in text.splitlines() if ln.startswith('| ') and '| opening |' in ln
+            or '| closing |' in ln]
+    assert len(rows) == len(summary['events']) == 2
+    for n, e in enumerate(summary['events']):
+        assert f"| {n} | {e['cycle']} | {e['kind']} |" in text
