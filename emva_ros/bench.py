@@ -273,7 +273,8 @@ def print_table(summary: dict[str, Any]) -> None:
           f'{summary["sim_time_s"]:.3f} s simulated in {summary["wall_time_s"]:.1f} s '
           f'(real-time factor {summary["real_time_factor"] or 0:.2f})')
     for k, v in t.items():
-        print(f'  {k:28s} {v if v is not None else "-"}')
+        text = '-' if v is None else (f'{v:.4g}' if isinstance(v, float) else str(v))
+        print(f'  {k:28s} {text}')
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,7 +9,7 @@ import pytest
 
 from emva_ros.ros2run import resolve
 
-NAMES = ('plant', 'reference', 'controller', 'logger', 'bench')
+NAMES = ('plant', 'reference', 'controller', 'logger', 'bench', 'report')
 
 
 def test_every_executable_is_where_ros2run_looks():
