@@ -1,0 +1,24 @@
+"""The README's first command works from a clean clone (issue 3).
+
+Clones this repository's HEAD into a temporary folder and runs ``scripts/bench`` there:
+a new .venv is created from the project's own files and the bench runs. (The second
+command, ``scripts/test``, is what CI runs, itself from a fresh clone.)
+"""
+import json
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_bench_command_from_a_clean_clone(tmp_path):
+    clone = tmp_path / 'clone'
+    subprocess.run(['git', 'clone', '--quiet', str(ROOT), str(clone)], check=True)
+    out = subprocess.run([str(clone / 'scripts' / 'bench'), '--cycles', '1', '--quiet',
+                          '--out', str(tmp_path / 'runs'), '--name', 'r'],
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert 'missed_catches               0' in out.stdout
+    summary = json.loads((tmp_path / 'runs' / 'r' / 'summary.json').read_text())
+    assert summary['totals']['transitions'] == 2
+    assert (clone / '.venv' / 'lib' / 'emva_ros' / 'plant').exists()
