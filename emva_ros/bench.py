@@ -142,15 +142,14 @@ class Bench:
         from rclpy.executors import ExternalShutdownException
         cycles = self.settings['cycles']
         wall0, sim0 = time.monotonic(), self.plant.plant.t
-        next_print = wall0
         interrupted = False
+        self.plant.stop_cycle = cycles  # the plant pauses and completes plant.done
+        period = 0.5 if sys.stderr.isatty() else 10.0
         try:
-            while self.cycle() < cycles and self.context.ok():
-                self.executor.spin_once(timeout_sec=0.1)
-                now = time.monotonic()
-                if not self.quiet and now >= next_print:
-                    self.progress(now - wall0, self.plant.plant.t - sim0)
-                    next_print = now + (0.5 if sys.stderr.isatty() else 10.0)
+            while not self.plant.done.done() and self.context.ok():
+                self.executor.spin_until_future_complete(self.plant.done, timeout_sec=period)
+                if not self.quiet:
+                    self.progress(time.monotonic() - wall0, self.plant.plant.t - sim0)
         except (KeyboardInterrupt, ExternalShutdownException):
             interrupted = True
         wall = time.monotonic() - wall0

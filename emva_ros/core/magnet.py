@@ -28,6 +28,7 @@ class MagnetModel(Protocol):
     def current(self, flux: float, gap: float) -> float: ...
     def force(self, current: float, gap: float) -> float: ...
     def current_for_force(self, force: float, gap: float) -> float: ...
+    def current_and_force(self, flux: float, gap: float) -> tuple[float, float]: ...
     def co_energy(self, current: float, gap: float) -> float: ...
     def incremental_inductance(self, current: float, gap: float) -> float: ...
 
@@ -68,6 +69,12 @@ class InverseSquareMagnet(_Common):
     def current_for_force(self, force: float, gap: float) -> float:
         return (self.k_kb + gap) * math.sqrt(max(force, 0.0) / self.k_ka)
 
+    def current_and_force(self, flux: float, gap: float) -> tuple[float, float]:
+        """(current, force) at flux linkage ``flux``: the plant's hot path."""
+        d = self.k_kb + gap
+        i = flux / (self.l_leak + 2.0 * self.k_ka / d)
+        return i, self.k_ka * i * i / (d * d)
+
     def co_energy(self, current: float, gap: float) -> float:
         return 0.5 * self._l(gap) * current * current
 
@@ -102,6 +109,20 @@ class SaturatingMagnet(_Common):
         u = abs(current) * f
         # eq (11): lambda_s f'/f^2 [1 - (1 + i f) e^(-i f)]; the paper prints (1 + i(x))
         return self.lambda_s * df / (f * f) * (-math.expm1(-u) - u * math.exp(-u))
+
+    def current_and_force(self, flux: float, gap: float) -> tuple[float, float]:
+        """(current, force) at flux linkage ``flux`` (eqs 8, 11): the plant's hot path."""
+        d = self.c2 + gap
+        df = 2.0 * self.c1 / (d * d)
+        f = 2.0 * self.c1 / d + self.c3
+        ratio = abs(flux) / self.lambda_s
+        if ratio > self._EDGE:
+            ratio = self._EDGE
+        u = -math.log1p(-ratio)  # i f
+        i = u / f
+        # eq (11) with e^(-u) = 1 - ratio
+        force = self.lambda_s * df / (f * f) * (ratio - u * (1.0 - ratio))
+        return (i if flux >= 0.0 else -i), force
 
     def current_for_force(self, force: float, gap: float) -> float:
         """Invert eq (11) by Newton on u = i f; saturates at the largest force."""

@@ -84,6 +84,8 @@ class Plant:
         self.params, self.period = params, period
         self.magnet = make_magnet(params.magnet)
         self.supply = params.coil.supply_voltage
+        self._half, self._seat = 0.5 * params.stroke, params.seat_position
+        self._d0 = params.stem_precompression
         self.rhs = make_rhs(params)
         self.t = 0.0
         self.y = [0.0] * N_STATES
@@ -156,8 +158,13 @@ class Plant:
     def _contacts(self, y0: Sequence[float], y1: Sequence[float], a0: Sequence[float],
                   t0: float, h: float) -> list[Impact]:
         """Impacts whose onset lies in [t0, t0 + h]; speed from the pre-contact motion."""
-        half, seat, d0 = 0.5 * self.params.stroke, self.params.seat_position, \
-            self.params.stem_precompression
+        half, seat, d0 = self._half, self._seat, self._d0
+        # fast path: no surface was crossed in this substep
+        if (y1[XA] + half > 0.0 or y0[XA] + half <= 0.0) and \
+                (y1[XA] - half < 0.0 or y0[XA] - half >= 0.0) and \
+                (y1[XV] > seat or y0[XV] <= seat) and \
+                (y1[XA] - y1[XV] + d0 <= 0.0 or y0[XA] - y0[XV] + d0 > 0.0):
+            return []
         found = []
         checks = (('upper_pole', -(y0[XA] + half), -(y1[XA] + half), -y0[VA], -a0[VA]),
                   ('lower_pole', y0[XA] - half, y1[XA] - half, y0[VA], a0[VA]),
@@ -201,22 +208,26 @@ def _first_root(d: float, v: float, a: float, h: float) -> float:
     return min(roots) if roots else h
 
 
-Rhs = Callable[[Sequence[float], float, float, float], list[float]]
+Rhs = Callable[[Sequence[float], float, float, float], Sequence[float]]
 
 
-def rk4_step(rhs: Rhs, y: list[float], vu: float, vl: float, load: float, h: float,
+def _axpy(y: Sequence[float], a: float, k: Sequence[float]) -> tuple[float, ...]:
+    """y + a k for the 10-state vector (unrolled: the hot path)."""
+    return (y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3],
+            y[4] + a * k[4], y[5] + a * k[5], y[6] + a * k[6], y[7] + a * k[7],
+            y[8] + a * k[8], y[9] + a * k[9])
+
+
+def rk4_step(rhs: Rhs, y: Sequence[float], vu: float, vl: float, load: float, h: float,
              t: float, contacts: Callable[..., list[Impact]] | None = None
              ) -> tuple[list[float], list[Impact]]:
     """One classic RK4 step of ``rhs``; flux kept >= 0 on a half-bridge."""
     k1 = rhs(y, vu, vl, load)
-    y2 = [a + 0.5 * h * b for a, b in zip(y, k1)]
-    k2 = rhs(y2, vu, vl, load)
-    y3 = [a + 0.5 * h * b for a, b in zip(y, k2)]
-    k3 = rhs(y3, vu, vl, load)
-    y4 = [a + h * b for a, b in zip(y, k3)]
-    k4 = rhs(y4, vu, vl, load)
+    k2 = rhs(_axpy(y, 0.5 * h, k1), vu, vl, load)
+    k3 = rhs(_axpy(y, 0.5 * h, k2), vu, vl, load)
+    k4 = rhs(_axpy(y, h, k3), vu, vl, load)
     c = h / 6.0
-    y1 = [a + c * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+    y1 = [y[i] + c * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(N_STATES)]
     if rhs.half_bridge:  # type: ignore[attr-defined]
         y1[LU], y1[LL] = max(y1[LU], 0.0), max(y1[LL], 0.0)
     return y1, (contacts(y, y1, k1, t, h) if contacts else [])
@@ -226,7 +237,7 @@ def make_rhs(p: PlantParams) -> Rhs:
     """The right-hand side dy/dt = f(y; V_u, V_l, load) as a closure over constants."""
     m, c = p.mechanics, p.contact
     mag = make_magnet(p.magnet)
-    cur, frc = mag.current, mag.force
+    cur_force = mag.current_and_force
     half, seat, d0 = 0.5 * p.stroke, p.seat_position, p.stem_precompression
     f0, ku, kl, km, cm = m.preload_force, m.k_u, m.k_l, m.k_m, m.c_m
     cv = m.c_l + p.friction_coefficient
@@ -239,9 +250,9 @@ def make_rhs(p: PlantParams) -> Rhs:
         xa, xv, va, vv, lu, ll = y[0], y[1], y[2], y[3], y[4], y[5]
         gu, gl = xa + half, half - xa
         gu_m, gl_m = (gu if gu > 0.0 else 0.0), (gl if gl > 0.0 else 0.0)
-        mu, ml = cur(lu, gu_m), cur(ll, gl_m)
+        mu, fu = cur_force(lu, gu_m)
+        ml, fl = cur_force(ll, gl_m)
         iu, il = mu - ipm, ml - ipm
-        fu, fl = frc(mu, gu_m), frc(ml, gl_m)
         comp = xa - xv + d0
         stem = km * comp + cm * (va - vv) if comp > 0.0 else 0.0
         if stem < 0.0:
@@ -263,7 +274,7 @@ def make_rhs(p: PlantParams) -> Rhs:
                 dlu = 0.0
             if ll <= 0.0 and dll < 0.0:
                 dll = 0.0
-        return [va, vv, fa * inv_ma, fv * inv_mv, dlu, dll, iu, il, r * iu * iu, r * il * il]
+        return (va, vv, fa * inv_ma, fv * inv_mv, dlu, dll, iu, il, r * iu * iu, r * il * il)
 
     rhs.half_bridge = half_bridge  # type: ignore[attr-defined]
     return rhs

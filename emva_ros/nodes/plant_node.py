@@ -12,6 +12,7 @@ import math
 import time
 from typing import Any
 
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
@@ -58,6 +59,8 @@ class PlantNode(ParamNode):
         self.last_volts = (0.0, 0.0)
         self.steps = 0
         self.paused = False  # the bench stops stepping to drain in-flight messages
+        self.stop_cycle: int | None = None  # pause on reaching this engine cycle
+        self.done = Future()
         self.stale_commands = 0
         self.rejected_commands = 0
         self.events: list[dict] = []
@@ -160,6 +163,10 @@ class PlantNode(ParamNode):
             self.pub_contacts.publish(msg)
         if ref is not None and len(ref.position) >= 5:
             self.detect(ref, impacts)
+            if self.stop_cycle is not None and ref.position[4] >= self.stop_cycle:
+                self.paused = True
+                if not self.done.done():
+                    self.done.set_result(self.plant.t)
         self.pace()
         self.publish()
 
