@@ -1,0 +1,298 @@
+"""Benchmarks of the bench, each beside a baseline measured in the same run.
+
+    python -m emva_ros.benchmark [--quick] [--json FILE]
+
+1. ping-pong ceiling: JointState out, Float64 back between two nodes in one process, with
+   the EventsExecutor (what the bench uses) and the SingleThreadedExecutor;
+2. the bench in one process: lockstep, 10 kHz, logging on: real-time factor and control
+   steps/s, as a fraction of (1);
+3. the same nodes as separate processes (as separate ``ros2 run`` commands);
+4. the plant core alone: compute per control period beside ``solve_ivp`` (DOP853,
+   rtol 1e-10) per period;
+5. the logger alone: messages/s recorded and messages lost;
+6. peak memory of the bench process and its growth over a 10x longer run.
+
+Speed is only ever reported here, never asserted in tests (these machines are noisy).
+DDS stays on loopback with a domain of its own.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import random
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(101, 200)))
+
+
+def ping_pong(executor_name: str, trips: int) -> float:
+    """Round trips per second between two nodes in one process."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        a, b = rclpy.create_node('ping', context=ctx), rclpy.create_node('pong', context=ctx)
+        pub = a.create_publisher(JointState, 'bench_ping', 10)
+        back = b.create_publisher(Float64, 'bench_pong', 10)
+        count = [0]
+        msg = JointState(name=['armature', 'valve'], position=[0.0, 0.0])
+
+        def on_ping(m):
+            back.publish(Float64(data=m.position[0]))
+
+        def on_pong(_):
+            count[0] += 1
+            if count[0] < trips:
+                pub.publish(msg)
+        b.create_subscription(JointState, 'bench_ping', on_ping, 10)
+        a.create_subscription(Float64, 'bench_pong', on_pong, 10)
+        ex = (EventsExecutor if executor_name == 'events' else SingleThreadedExecutor)(
+            context=ctx)
+        ex.add_node(a)
+        ex.add_node(b)
+        end = time.monotonic() + 10
+        while pub.get_subscription_count() == 0 or back.get_subscription_count() == 0:
+            ex.spin_once(timeout_sec=0.05)
+            if time.monotonic() > end:
+                raise RuntimeError('ping-pong nodes never matched')
+        t0 = time.perf_counter()
+        pub.publish(msg)
+        while count[0] < trips:
+            ex.spin_once(timeout_sec=1.0)
+        rate = trips / (time.perf_counter() - t0)
+        ex.shutdown()
+        return rate
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def bench_in_process(cycles: float, rpm: float = 3000.0) -> dict:
+    """Lockstep bench, logging on: achieved real-time factor and steps/s."""
+    import psutil
+
+    from emva_ros.bench import Bench, load_settings
+    s = load_settings('bench.yaml')
+    s.update(cycles=max(int(cycles), 1), rpm=rpm)
+    run_dir = Path(tempfile.mkdtemp()) / 'run'
+    run_dir.mkdir()
+    bench = Bench(s, run_dir, quiet=True)
+    summary = bench.run()
+    return {'sim_time_s': summary['sim_time_s'], 'wall_time_s': summary['wall_time_s'],
+            'real_time_factor': summary['real_time_factor'],
+            'steps_per_s': summary['control_steps'] / summary['wall_time_s'],
+            'messages_recorded': summary['bag_messages'],
+            'messages_lost': sum(summary['published'].values()) - summary['bag_messages'],
+            'rss_mb': psutil.Process().memory_info().rss / 2**20}
+
+
+def bench_processes(window: float) -> dict:
+    """The four nodes as separate processes; real-time factor from /clock over a window."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+
+    from emva_ros.ros2run import resolve
+    tmp = Path(tempfile.mkdtemp())
+    from emva_ros.core.params import resolve_config
+    params = str(resolve_config('nodes.yaml'))
+    procs = [subprocess.Popen([str(resolve('emva_ros', n)), '--ros-args', '--params-file',
+                               params, '-p', f'output_dir:={tmp}'] if n == 'logger' else
+                              [str(resolve('emva_ros', n)), '--ros-args', '--params-file',
+                               params], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             for n in ('logger', 'plant', 'reference', 'controller')]
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node('bench_probe', context=ctx)
+        last = [None]
+        node.create_subscription(Clock, '/clock', lambda m: last.__setitem__(0, m.clock), 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+
+        def sim_now() -> float | None:
+            c = last[0]
+            return None if c is None else c.sec + c.nanosec * 1e-9
+
+        end = time.monotonic() + 30
+        first = None
+        while time.monotonic() < end:  # wait until the loop runs
+            ex.spin_once(timeout_sec=0.05)
+            now = sim_now()
+            if now is not None and first is not None and now > first + 1e-3:
+                break
+            first = now if first is None else first
+        t0, s0 = time.monotonic(), sim_now()
+        while time.monotonic() < t0 + window:
+            ex.spin_once(timeout_sec=0.05)
+        t1, s1 = time.monotonic(), sim_now()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        for p in procs:
+            p.send_signal(2)
+        for p in procs:
+            p.wait(timeout=20)
+    if s0 is None or s1 is None:
+        return {'real_time_factor': 0.0, 'steps_per_s': 0.0}
+    rtf = (s1 - s0) / (t1 - t0)
+    return {'real_time_factor': rtf, 'steps_per_s': rtf / 1e-4}
+
+
+def plant_core(periods: int) -> dict:
+    """Plant compute per 100 us control period, beside solve_ivp per period."""
+    import numpy as np
+    from scipy.integrate import solve_ivp
+
+    from emva_ros.core.controller import ValveController
+    from emva_ros.core.params import load_plant_params
+    from emva_ros.core.plant import Plant
+    from emva_ros.core.simulation import measure
+    p = load_plant_params('paper.yaml')
+    plant = Plant(p)
+    plant.reset('closed', current_upper=9.0)
+    ctl = ValveController(p, law='open_loop', phase='closed')
+    inputs = []
+    for _ in range(periods):  # a release-flight-catch: the same inputs for both
+        volts = ctl.step(measure(plant), True)
+        plant.step(*volts)
+        inputs.append(plant.applied)
+    plant.reset('closed', current_upper=9.0)
+    y0 = list(plant.y)
+    t0 = time.perf_counter()
+    for vu, vl in inputs:
+        plant.step(vu, vl)
+    rk4 = (time.perf_counter() - t0) / periods
+    y = np.array(y0)
+    t0 = time.perf_counter()
+    for vu, vl in inputs:
+        y = solve_ivp(lambda t, s: plant.rhs(s, vu, vl, 0.0), (0.0, plant.period), y,
+                      method='DOP853', rtol=1e-10, atol=1e-13).y[:, -1]
+    ref = (time.perf_counter() - t0) / periods
+    return {'plant_us_per_period': rk4 * 1e6, 'solve_ivp_us_per_period': ref * 1e6,
+            'speedup': ref / rk4}
+
+
+def logger_alone(messages: int) -> dict:
+    """Publish JointState as fast as possible to a logger in the same process."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from emva_ros.nodes.common import EVENT_QOS
+    from emva_ros.nodes.logger_node import LoggerNode
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    tmp = tempfile.mkdtemp()
+    try:
+        logger = LoggerNode(context=ctx, parameter_overrides=[
+            Parameter('topics', value=['/bench_log']), Parameter('output_dir', value=tmp),
+            Parameter('bag_name', value='b')])
+        src = rclpy.create_node('bench_source', context=ctx)
+        pub = src.create_publisher(JointState, '/bench_log', EVENT_QOS)
+        ex = EventsExecutor(context=ctx)
+        ex.add_node(logger)
+        ex.add_node(src)
+        end = time.monotonic() + 10
+        while pub.get_subscription_count() == 0 and time.monotonic() < end:
+            logger.subscribe_pending()
+            ex.spin_once(timeout_sec=0.05)
+        msg = JointState(name=['armature', 'valve', 'upper_coil', 'lower_coil'],
+                         position=[0.0] * 4, velocity=[0.0] * 4, effort=[0.0] * 4)
+        t0 = time.perf_counter()
+        for k in range(messages):
+            msg.position[0] = float(k)
+            pub.publish(msg)
+            ex.spin_once(timeout_sec=0.0)
+        while logger.written < messages and time.perf_counter() - t0 < 60:
+            ex.spin_once(timeout_sec=0.01)
+        dt = time.perf_counter() - t0
+        logger.close()
+        return {'messages_per_s': logger.written / dt, 'sent': messages,
+                'recorded': logger.written, 'lost': messages - logger.written}
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def memory(cycles: int) -> dict:
+    """Peak RSS of a bench process, and its growth from a run to one 10x longer."""
+    code = ('import resource, sys; from emva_ros.benchmark import bench_in_process; '
+            f'r = bench_in_process({{n}}); '
+            'print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)')
+    peaks = []
+    for n in (cycles, 10 * cycles):
+        out = subprocess.run([sys.executable, '-c', code.format(n=n)], capture_output=True,
+                             text=True, timeout=3600, check=True)
+        peaks.append(float(out.stdout.strip().splitlines()[-1]))
+    return {'peak_rss_mb_short': peaks[0], 'peak_rss_mb_long': peaks[1],
+            'growth_mb': peaks[1] - peaks[0], 'cycles_short': cycles,
+            'cycles_long': 10 * cycles}
+
+
+def run(quick: bool) -> dict:
+    trips = 2000 if quick else 20000
+    res = {'machine': f'{platform.node()} {platform.processor() or platform.machine()}, '
+                      f'{os.cpu_count()} cores, Python {platform.python_version()}',
+           'date': time.strftime('%Y-%m-%d %H:%M')}
+    res['ping_pong'] = {'events_round_trips_per_s': ping_pong('events', trips),
+                        'single_threaded_round_trips_per_s': ping_pong('single', trips // 4)}
+    res['bench'] = bench_in_process(1 if quick else 25)  # 25 cycles = 1 s at 3000 rpm
+    res['bench']['fraction_of_ping_pong'] = \
+        res['bench']['steps_per_s'] / res['ping_pong']['events_round_trips_per_s']
+    res['processes'] = bench_processes(2.0 if quick else 10.0)
+    res['plant_core'] = plant_core(100 if quick else 1000)
+    res['logger'] = logger_alone(2000 if quick else 50000)
+    res['memory'] = memory(1 if quick else 5)
+    return res
+
+
+def print_table(r: dict) -> None:
+    pp, b, pr, pc, lg, mem = (r[k] for k in ('ping_pong', 'bench', 'processes', 'plant_core',
+                                              'logger', 'memory'))
+    rows = [
+        ('ping-pong, EventsExecutor', f"{pp['events_round_trips_per_s']:.0f} round trips/s",
+         '1.00 (ceiling)'),
+        ('ping-pong, SingleThreadedExecutor', f"{pp['single_threaded_round_trips_per_s']:.0f}"
+         ' round trips/s', f"{pp['single_threaded_round_trips_per_s'] / pp['events_round_trips_per_s']:.2f}"),
+        ('bench, one process, lockstep, logging', f"{b['steps_per_s']:.0f} steps/s, "
+         f"RTF {b['real_time_factor']:.3f}", f"{b['fraction_of_ping_pong']:.2f} of ceiling"),
+        ('bench, separate processes', f"{pr['steps_per_s']:.0f} steps/s, "
+         f"RTF {pr['real_time_factor']:.3f}",
+         f"{pr['steps_per_s'] / pp['events_round_trips_per_s']:.2f} of ceiling"),
+        ('plant core per 100 us period', f"{pc['plant_us_per_period']:.1f} us",
+         f"{pc['speedup']:.1f}x faster than solve_ivp ({pc['solve_ivp_us_per_period']:.0f} us)"),
+        ('logger alone', f"{lg['messages_per_s']:.0f} msg/s", f"{lg['lost']} lost of {lg['sent']}"),
+        ('bench peak memory', f"{mem['peak_rss_mb_short']:.0f} MB ({mem['cycles_short']} cycles)",
+         f"{mem['growth_mb']:+.1f} MB at {mem['cycles_long']} cycles"),
+    ]
+    print(f"{r['machine']}, {r['date']}")
+    for name, value, ratio in rows:
+        print(f'{name:40s} {value:34s} {ratio}')
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='benchmark', description=__doc__.split('\n')[0])
+    ap.add_argument('--quick', action='store_true', help='tiny sizes (smoke run)')
+    ap.add_argument('--json', help='write the figures here')
+    args = ap.parse_args(argv)
+    res = run(args.quick)
+    print_table(res)
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

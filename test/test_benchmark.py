@@ -1,0 +1,19 @@
+"""A smoke run of the benchmark suite with tiny sizes: it runs and reports every figure.
+Speeds are not asserted (noisy machines); only that each measurement happened."""
+import json
+import subprocess
+import sys
+
+
+def test_benchmark_quick_run(tmp_path):
+    out = tmp_path / 'b.json'
+    proc = subprocess.run([sys.executable, '-m', 'emva_ros.benchmark', '--quick', '--json',
+                           str(out)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    r = json.loads(out.read_text())
+    assert r['ping_pong']['events_round_trips_per_s'] > 0
+    assert r['bench']['steps_per_s'] > 0 and r['bench']['messages_lost'] == 0
+    assert r['processes']['steps_per_s'] > 0
+    assert r['plant_core']['plant_us_per_period'] > 0
+    assert r['logger']['lost'] == 0 and r['logger']['recorded'] == r['logger']['sent']
+    assert 'growth_mb' in r['memory']
