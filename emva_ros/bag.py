@@ -5,14 +5,18 @@ more ``<name>_<n>.mcap`` files. MCAP: profile ``ros2``, schemas ``ros2msg`` (the
 definitions rosbag2 stores), messages ``cdr`` as received (no re-serialization), channel
 metadata ``offered_qos_profiles``. Times are nanoseconds (the bench: simulated time).
 
-Crash safety: ``flush()`` finishes the open chunk and flushes the file; after SIGKILL
-the ``.mcap`` is readable up to the last flush (the worst-case loss is one flush
-interval). ``metadata.yaml`` is written on ``close()`` and at every file split.
+Crash safety: ``flush()`` finishes the open chunk, appends a provisional trailer (DataEnd,
+a Footer without summary, the magic) and flushes the file, so the file on disk is a
+complete MCAP up to the last flush; the next write first truncates the trailer away.
+After SIGKILL the ``.mcap`` is readable by rosbags and by the mcap readers up to the last
+flush: the worst-case loss is one flush interval. ``metadata.yaml`` is written on
+``close()`` and at every file split.
 """
 from __future__ import annotations
 
 import os
 import re
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -32,6 +36,47 @@ RELIABLE_QOS = (
     '  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n'
     '  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n'
     '  avoid_ros_namespace_conventions: false')
+
+
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+# DataEnd (opcode 0x0F, crc 0) + Footer (opcode 0x02, no summary) + magic
+TRAILER = (struct.pack('<BQI', 0x0F, 4, 0) + struct.pack('<BQQQI', 0x02, 20, 0, 0, 0)
+           + MCAP_MAGIC)
+
+
+class TrailerStream:
+    """A file that can carry a provisional MCAP trailer after its logical end.
+
+    The mcap Writer sees only the logical stream (``tell`` excludes the trailer);
+    ``seal()`` writes the trailer after it and flushes; the next ``write`` removes it.
+    """
+
+    def __init__(self, raw: BinaryIO) -> None:
+        self.raw, self.end, self.sealed = raw, 0, False
+
+    def write(self, data: bytes) -> int:
+        if self.sealed:
+            self.raw.seek(self.end)
+            self.raw.truncate()
+            self.sealed = False
+        n = self.raw.write(data)
+        self.end += len(data)
+        return n
+
+    def tell(self) -> int:
+        return self.end
+
+    def seal(self) -> None:
+        if not self.sealed:
+            self.raw.write(TRAILER)
+            self.sealed = True
+        self.raw.flush()
+
+    def flush(self) -> None:
+        self.raw.flush()
+
+    def close(self) -> None:
+        self.raw.close()
 
 
 class BagError(RuntimeError):
@@ -70,7 +115,7 @@ class _Topic:
 @dataclass
 class _File:
     path: Path
-    stream: BinaryIO
+    stream: TrailerStream
     writer: Writer
     start: int | None = None
     end: int = 0
@@ -102,7 +147,7 @@ class BagWriter:
     def _open_file(self) -> None:
         path = self.path / f'{self.path.name}_{len(self.files)}.mcap'
         try:
-            stream = open(path, 'wb')  # noqa: SIM115 - closed in _close_file
+            stream = TrailerStream(open(path, 'w+b'))  # noqa: SIM115 - closed in _close_file
         except OSError as exc:
             raise BagError(f'cannot write {path}: {exc.strerror or exc}') from None
         writer = Writer(stream, chunk_size=self.chunk_size, compression=self.compression)
@@ -158,7 +203,7 @@ class BagWriter:
         """Finish the open chunk and flush it to disk (what survives a SIGKILL)."""
         if self.file is not None:
             self.file.writer.flush()
-            self.file.stream.flush()
+            self.file.stream.seal()
 
     def split(self) -> None:
         """Close the current file and continue in a new one; rewrite metadata.yaml."""

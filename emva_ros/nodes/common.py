@@ -25,6 +25,9 @@ LOOP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 # Events: reliable, deeper queue (bursty, all must be recorded).
 EVENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
+# Recording: reliable, keep everything until written (a recorder loses nothing).
+RECORD_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_ALL)
 
 
 @dataclass(frozen=True)

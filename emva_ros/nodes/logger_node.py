@@ -17,7 +17,7 @@ from typing import Any
 
 from emva_ros import topics
 from emva_ros.bag import BagError, BagWriter, bag_path
-from emva_ros.nodes.common import EVENT_QOS, Param, ParamNode, run, wall_timer
+from emva_ros.nodes.common import RECORD_QOS, Param, ParamNode, run, wall_timer
 
 DEFAULT_TOPICS = [topics.absolute(t) for t in topics.TYPES]
 
@@ -113,7 +113,7 @@ class LoggerNode(ParamNode):
             if msgtype is None:
                 continue
             sub = self.create_subscription(message_class(msgtype), name,
-                                           self._writer(name), EVENT_QOS, raw=True)
+                                           self._writer(name), RECORD_QOS, raw=True)
             self._types[name] = msgtype
             self._subs.append(sub)
             self._pending.remove(name)

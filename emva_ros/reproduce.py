@@ -1,0 +1,247 @@
+"""Regenerate docs/reproduction.md: each claim of the seed paper beside the bench's figure.
+
+    python -m emva_ros.reproduce [--out docs]
+
+Everything is computed here, from config/paper.yaml and the core (offline lockstep
+simulation, the same objects the nodes run); nothing is typed in by hand but the paper's
+printed numbers, which are quoted as such.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import control
+import numpy as np
+
+from emva_ros.core import linear
+from emva_ros.core.controller import PAPER_LQR_GAIN, ValveController
+from emva_ros.core.params import load_plant_params
+from emva_ros.core.plant import Plant
+from emva_ros.core.reference import EngineReference, EngineSettings
+from emva_ros.core.simulation import Simulation
+
+PAPER_EIGS = np.array([-0.2372 + 3.4743j, -0.2372 - 3.4743j, -2.126 + 11.293j,
+                       -2.126 - 11.293j]) * 1e-2
+PAPER_PID = (38020.0, 520.0, 7.85)
+
+
+def run_law(p, law: str, rpm: float, cycles: int, close_deg: float = 230.0) -> list[dict]:
+    """Valve events of an offline lockstep run."""
+    ctl = ValveController(p, law=law)
+    plant = Plant(p)
+    plant.reset('closed', current_upper=ctl.settings.hold_current, t0=1e-3)
+    ref = EngineReference(EngineSettings(rpm=rpm, close_deg=close_deg), t0=1e-3)
+    trace = Simulation(plant, ctl, ref).run(cycles * 720.0 / (6.0 * rpm))
+    return [e.as_dict() for e in trace.events]
+
+
+def stats(events: list[dict], kind: str) -> dict:
+    sel = [e for e in events if e['kind'] == kind]
+    landed = [e['landing_velocity'] for e in sel if e['landing_velocity'] is not None]
+    times = [e['transition_time'] for e in sel if e['transition_time'] is not None]
+    seats = [e['seating_velocity'] for e in sel if e['seating_velocity'] is not None]
+    mean = lambda xs: float(np.mean(xs)) if xs else None  # noqa: E731
+    return {'n': len(sel), 'missed': sum(e['missed'] for e in sel), 'landing': mean(landed),
+            'time_ms': mean(times) * 1e3 if times else None, 'seating': mean(seats)}
+
+
+def f3(v, unit: str = '') -> str:
+    return '-' if v is None else f'{v:.3g}{unit}'
+
+
+def rise_time(t: np.ndarray, y: np.ndarray) -> float:
+    """10-90 % rise time of a step response."""
+    final = y[-1]
+    return float(t[np.argmax(y >= 0.9 * final)] - t[np.argmax(y >= 0.1 * final)])
+
+
+def linear_section(p) -> list[str]:
+    a_phys, b, _, _ = linear.state_matrices(p)
+    a_print, *_ = linear.state_matrices(p, 'printed')
+    ev_phys, ev_print = linear.modes(p), linear.modes(p, 'printed')
+    k_p = np.array(PAPER_LQR_GAIN)
+    rows = ['| C in Q = q C\'C | gain K computed by `control.lqr` [N/m, N/m, N s/m, N s/m] |',
+            '|---|---|']
+    for out in ('armature', 'valve', 'state'):
+        for signs in ('physical', 'printed'):
+            k, _ = linear.lqr_gain(p, output=out, signs=signs)
+            rows.append(f'| {out} ({signs} A) | {np.array2string(k, precision=4)} |')
+    cl_phys = np.sort_complex(linear.closed_loop_eigenvalues(p, k_p))
+    cl_print = np.sort_complex(linear.closed_loop_eigenvalues(p, k_p, 'printed'))
+    w = np.sort(np.abs(ev_phys.imag))[::2] / (2 * math.pi)
+    return [
+        '## Linear model and LQR (eqs 22-23, 29-30)', '',
+        f'- Eigenvalues of A as printed (eq 23, +K_u/m_a on x_1): '
+        f'{np.array2string(ev_print, precision=1)} 1/s: one is real and positive, the '
+        'printed model is **unstable**. With the spring restoring (physics) the modes are '
+        f'{w[0]:.1f} Hz and {w[1]:.1f} Hz, damping ratios '
+        f'{np.array2string(-ev_phys.real / np.abs(ev_phys), precision=3)}.',
+        '- LQR with the paper\'s weights q = 1.18, R = 2.18e-7 does **not** give the printed '
+        f'K = {list(PAPER_LQR_GAIN)} for any reading of C:', '', *rows, '',
+        f'- The printed eigenvalues {np.array2string(PAPER_EIGS, precision=4)} 1/s are not '
+        'those of A - B K with the printed K either: with the physical A they are '
+        f'{np.array2string(cl_phys, precision=1)}, with the printed A '
+        f'{np.array2string(cl_print, precision=1)}: **not reproducible**.',
+        '- Verdict: the bench uses the printed K (`lqr.gain_source: paper`) by default and '
+        'offers `control.lqr` designs (`lqr.gain_source: design`).', '']
+
+
+def pid_rise_section(p) -> list[str]:
+    """Fig 16: rise time of the linear model's step response with and without PID."""
+    a, b, c, d = linear.state_matrices(p)
+    plant = control.ss(a, b, c, d)
+    kp, ki, kd = PAPER_PID
+    pid = control.tf([kd, kp, ki], [1e-4 * 1.0, 1, 0])  # filtered D (tau 0.1 ms)
+    t = np.linspace(0, 0.05, 20001)
+    _, y_ol = control.step_response(plant, t)
+    _, y_cl = control.step_response(control.feedback(pid * plant, 1), t)
+    tr_ol, tr_cl = rise_time(t, y_ol), rise_time(t, y_cl)
+    err = abs(1 - y_cl[-1])
+    k_dc = 1.0 / abs(control.dcgain(plant))  # static stiffness seen by the force [N/m]
+    removed = err < 1e-2
+    verdict = ('the steady-state error is removed, as claimed' if removed else
+               f'the steady-state error is **not** removed within {t[-1] * 1e3:.0f} ms: '
+               f'K_p is {kp / k_dc:.2f} of the static stiffness {k_dc:.3g} N/m and the '
+               f'integral time constant is about {k_dc / ki:.0f} s, so in these units '
+               '(N per m of error) the printed gains barely act; the paper does not give '
+               'their units')
+    return [
+        '## PID (eq 28, Fig 16)', '',
+        f'Unit step of the reference, linear model (physical A), force to x_a: rise time '
+        f'(10-90 %) {tr_ol * 1e3:.2f} ms without control (step of force scaled to the same '
+        f'final value); with the paper\'s PID (K_p {kp}, K_I {ki}, K_D {kd}) in unity '
+        f'feedback {tr_cl * 1e3:.2f} ms, error after {t[-1] * 1e3:.0f} ms {err:.3g}. '
+        f'Rise-time change {(tr_ol - tr_cl) * 1e3:+.2f} ms against the paper\'s 4.5 ms: '
+        '**not reproduced** (the paper does not say what was stepped or measured); '
+        f'{verdict}.', '']
+
+
+def transitions_section(p, cycles: int) -> list[str]:
+    results = {law: run_law(p, law, 3000.0, cycles) for law in ('open_loop', 'pid', 'lqr')}
+    lines = ['## Landing velocity and transition time (conclusion, Figs 13, 16-17)', '',
+             'Offline lockstep runs (the same core the nodes run), 3000 rpm, '
+             f'{cycles} cycles; definitions in msg_docs/valve_events.md (5-95 % of the valve '
+             'lift; landing = armature at its pole face; seating = valve at its seat).', '',
+             '| controller | opening 5-95 % | opening landing | closing 5-95 % | closing '
+             'landing | closing seating | missed catches |', '|---|---|---|---|---|---|---|']
+    for law, ev in results.items():
+        o, c = stats(ev, 'opening'), stats(ev, 'closing')
+        lines.append(f"| {law} | {f3(o['time_ms'], ' ms')} | {f3(o['landing'], ' m/s')} | "
+                     f"{f3(c['time_ms'], ' ms')} | {f3(c['landing'], ' m/s')} | "
+                     f"{f3(c['seating'], ' m/s')} | {o['missed'] + c['missed']} of "
+                     f"{o['n'] + c['n']} |")
+    ol = [e for e in results['open_loop'] if not e['missed']]
+    t_ol = [e['transition_time'] * 1e3 for e in ol if e['transition_time']]
+    v_ol = [e['landing_velocity'] for e in ol]
+    best = min((e['landing_velocity'] for ev in results.values() for e in ev
+                if e['landing_velocity'] is not None), default=None)
+    closed_ok = all(stats(results[law], k)['missed'] == 0 for law in ('pid', 'lqr')
+                    for k in ('opening', 'closing'))
+    lines += ['', 'Paper: uncontrolled 0.52 m/s, controlled 0.23 m/s, transition 3.42 ms.',
+              f'- Transition time: open loop {min(t_ol):.2f}-{max(t_ol):.2f} ms: '
+              + ('**reproduced** within 10 %.' if all(abs(x - 3.42) < 0.342 for x in t_ol)
+                 else '**not reproduced** within 10 %.'),
+              f'- Uncontrolled landing: {min(v_ol):.2f}-{max(v_ol):.2f} m/s against 0.52: '
+              + ('**reproduced** within 20 %.' if all(abs(v - 0.52) < 0.104 for v in v_ol)
+                 else '**not reproduced**.'),
+              f'- Controlled landing: best single landing of any law {f3(best, " m/s")}; '
+              + ('no missed catch.' if closed_ok else 'the closed loops miss catches.')
+              + ' **Not reproduced** (target 0.23 m/s with every catch made).',
+              '', 'Why, as measured on this model while building the controllers (see the '
+              'issue notes): with Table 2 damping the catching magnet must add about 0.6 J '
+              'in the last 2 mm; under a constant catch current the 1/g^2 pull overtakes '
+              'the springs near the face (an unstable run-in), so constant-current catches '
+              'land hard; the 24 V supply slews the flux slowly, so the catch flux has to be '
+              'built early; the hand-over to the holding flux then pulls the armature in '
+              'hard, and the flux plan found on the model is fragile from cycle to cycle.', '']
+    return lines
+
+
+def rpm6000_section(p) -> list[str]:
+    lines = ['## 6000 rpm (Fig 20)', '']
+    misses, flights = {}, []
+    for close in (230.0, 310.0):
+        ev = run_law(p, 'open_loop', 6000.0, 4, close_deg=close)
+        o, c = stats(ev, 'opening'), stats(ev, 'closing')
+        misses[close] = o['missed'] + c['missed']
+        flights += [e['arrival_time'] - e['command_time'] for e in ev if e['arrival_time']]
+        window = (close - 10.0) / 36.0
+        lines.append(f'- valve event 10-{close:.0f} deg ({window:.2f} ms at 6000 rpm), open '
+                     f"loop: opening {f3(o['time_ms'], ' ms')}, closing "
+                     f"{f3(c['time_ms'], ' ms')}, missed catches {misses[close]} of "
+                     f"{o['n'] + c['n']}.")
+    lines += ['', f'A 3.42 ms transition spans {6 * 6000 * 3.42e-3:.0f} crank degrees at 6000 '
+              f'rpm; from command to landing (release plus flight) the armature takes '
+              f'{1e3 * min(flights):.1f}-{1e3 * max(flights):.1f} ms here. Verdict: '
+              + ('**reproduced with a 300 deg valve event**, not with 220 deg; the paper '
+                 'does not state its event length.' if misses[310.0] == 0 and misses[230.0]
+                 else 'see the misses above.'), '']
+    return lines
+
+
+def figures_section() -> list[str]:
+    figs = [('Fig 7-8', 'ideal and smooth lift requirement', 'reference profiles `ideal`, '
+             '`smooth` (emva_ros/core/reference.py)'),
+            ('Fig 9', 'B-H curve', 'figures/bh_curve.png, eq (2) with calibrated B_s, h_s'),
+            ('Fig 10', 'force against armature distance, several currents',
+             'figures/force_gap.png: shape reproduced (falls with gap, grows with current, '
+             'saturates); magnitudes follow the calibrated K_ka, K_kb, lambda_s'),
+            ('Fig 11', 'flux against armature distance', 'figures/flux_gap.png'),
+            ('Fig 12-13', 'coil current, power; armature displacement', 'report figures '
+             'coils.png, lift_time.png of any bench run'),
+            ('Fig 14', 'free response, no current', 'figures/free_response.png (linear model, '
+             'physical signs: decays; the printed signs diverge)'),
+            ('Fig 15', 'frequency response', 'figures/bode.png: resonances at the two modes'),
+            ('Fig 16', 'PID response', 'section PID above'),
+            ('Fig 17-19', 'valve and armature lift, accelerations, energy', 'report figures '
+             'lift_time.png, accelerations.png, energy.png'),
+            ('Fig 20', 'RMS forces at 6000 rpm', 'report figure forces.png of a 6000 rpm run; '
+             'whether the catches succeed: section 6000 rpm')]
+    return ['## Figures', '', '| paper | shows | bench |', '|---|---|---|',
+            *[f'| {a} | {b} | {c} |' for a, b, c in figs], '']
+
+
+def errata_section() -> list[str]:
+    return ['## Printed equations the bench corrects', '',
+            '- eq (22)-(23): +K_u/m_a on x_1 (anti-restoring spring); the bench restores '
+            '(`signs=\'printed\'` keeps the printed form for the linear analysis).',
+            '- eq (26): the numerator of x_a/i is the valve\'s dynamic stiffness '
+            'm_v s^2 + (C_m + C_L) s + K_m + K_L (solving eqs 24-25), not the armature\'s.',
+            '- eq (19): the derivatives of eq (4) carry a factor 2 (G_1 = 2 K_ka i^2/(K_kb+x)^3, '
+            'G_2 = 2 K_ka i/(K_kb+x)^2).',
+            '- eq (11): (1 + i f(x)) e^{-i f(x)}, printed as (1 + i(x)).',
+            '- Table 2 calls C_m "between armature and sleeve"; eqs (21)-(23) put it on '
+            'x_a - x_v; the bench follows the equations.', '',
+            '## Values the paper leaves out (calibrated, see config/paper.yaml)', '',
+            'K_ka, K_kb, lambda_s, c1-c3, B_s, h_s, leakage inductance, spring preload (400 N), '
+            'lash (0.1 mm), contact law (Hunt-Crossley, 2e7 N/m, alpha 1.5 s/m), valve face '
+            '(30 mm), port pressure, gas-force lift scale, oil viscosity, hold and catch '
+            'currents (controller settings). Each has its derivation beside it in the file.', '']
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='reproduce', description=__doc__.split('\n')[0])
+    ap.add_argument('--out', default='docs', help='folder for reproduction.md and figures/')
+    ap.add_argument('--cycles', type=int, default=6)
+    args = ap.parse_args(argv)
+    from emva_ros.report import static_figures
+    out = Path(args.out)
+    (out / 'figures').mkdir(parents=True, exist_ok=True)
+    p = load_plant_params('paper.yaml')
+    static_figures(p, out / 'figures')
+    lines = ['# Reproducing the seed paper', '',
+             'Generated by `python -m emva_ros.reproduce` from config/paper.yaml. Each claim '
+             'of "Modeling and performance evaluation of an electromechanical valve actuator '
+             'for a camless IC engine" beside the bench\'s figure, measured with the stated '
+             'definitions, and a verdict.', '',
+             *linear_section(p), *pid_rise_section(p), *transitions_section(p, args.cycles),
+             *rpm6000_section(p), *figures_section(), *errata_section()]
+    (out / 'reproduction.md').write_text('\n'.join(lines) + '\n')
+    print(out / 'reproduction.md')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
