@@ -229,7 +229,7 @@ def logger_alone(messages: int) -> dict:
 def memory(cycles: int) -> dict:
     """Peak RSS of a bench process, and its growth from a run to one 10x longer."""
     code = ('import resource, sys; from emva_ros.benchmark import bench_in_process; '
-            f'r = bench_in_process({{n}}); '
+            'r = bench_in_process({n}); '
             'print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)')
     peaks = []
     for n in (cycles, 10 * cycles):
@@ -265,7 +265,8 @@ def print_table(r: dict) -> None:
         ('ping-pong, EventsExecutor', f"{pp['events_round_trips_per_s']:.0f} round trips/s",
          '1.00 (ceiling)'),
         ('ping-pong, SingleThreadedExecutor', f"{pp['single_threaded_round_trips_per_s']:.0f}"
-         ' round trips/s', f"{pp['single_threaded_round_trips_per_s'] / pp['events_round_trips_per_s']:.2f}"),
+         ' round trips/s',
+         f"{pp['single_threaded_round_trips_per_s'] / pp['events_round_trips_per_s']:.2f}"),
         ('bench, one process, lockstep, logging', f"{b['steps_per_s']:.0f} steps/s, "
          f"RTF {b['real_time_factor']:.3f}", f"{b['fraction_of_ping_pong']:.2f} of ceiling"),
         ('bench, separate processes', f"{pr['steps_per_s']:.0f} steps/s, "

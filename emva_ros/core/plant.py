@@ -29,6 +29,7 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import fsolve
 
+from emva_ros.core.faults import Faults
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
 
@@ -91,6 +92,7 @@ class Plant:
         self.y = [0.0] * N_STATES
         self.energy = [0.0, 0.0]  # electrical energy into each coil [J], sum of V dq
         self.applied = (0.0, 0.0)
+        self.faults = Faults()
 
     # -- set-up -------------------------------------------------------------------------
     def reset(self, pose: str = 'closed', current_upper: float = 0.0,
@@ -127,19 +129,26 @@ class Plant:
         as the valve opens (flow equalises it): weight exp(-lift / gas_lift_scale), taken
         at the start of the period.
         """
-        lo = self.params.loads
+        lo, f = self.params.loads, self.faults
         p_cyl = lo.port_pressure if cylinder_pressure is None else cylinder_pressure
+        if self.t < f.gas_spike_until:
+            p_cyl += f.gas_spike
         lift = max(self.y[XV] - self.params.seat_position, 0.0)
         weight = math.exp(-lift / lo.gas_lift_scale)
-        return -self.params.face_area * (p_cyl - lo.port_pressure) * weight + lo.disturbance_force
+        return (-self.params.face_area * (p_cyl - lo.port_pressure) * weight
+                + lo.disturbance_force - f.added_friction * self.y[VV])
 
     # -- simulation ---------------------------------------------------------------------
     def step(self, v_upper: float, v_lower: float,
              cylinder_pressure: float | None = None) -> list[Impact]:
         """Advance one period with coil voltages [V] held; return the impacts in it."""
-        vs = self.supply
+        f = self.faults
+        vs = self.supply * f.supply_scale
         vu = min(max(v_upper, -vs), vs)
         vl = min(max(v_lower, -vs), vs)
+        if f.open_coil != 'none':
+            self._open_circuit(f.open_coil)
+            vu, vl = (0.0, vl) if f.open_coil == 'upper' else (vu, 0.0)
         load = self._load(cylinder_pressure)
         n = self.params.solver.substeps
         h = self.period / n
@@ -154,6 +163,13 @@ class Plant:
         self.energy[1] += vl * (y[QL] - q0[1])
         self.applied = (vu, vl)
         return impacts
+
+    def _open_circuit(self, coil: str) -> None:
+        """An open coil carries no current: its flux is that of zero coil current."""
+        k, gap = (LU, self.y[XA] + self._half) if coil == 'upper' else \
+            (LL, self._half - self.y[XA])
+        self.y = list(self.y)
+        self.y[k] = self.magnet.flux(self.params.magnet.pm_bias_current, max(gap, 0.0))
 
     def _contacts(self, y0: Sequence[float], y1: Sequence[float], a0: Sequence[float],
                   t0: float, h: float) -> list[Impact]:

@@ -20,6 +20,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from emva_ros import topics
 from emva_ros.core.controller import ControllerSettings
 from emva_ros.core.events import EventDetector, Sample
+from emva_ros.core.faults import Faults, Sensor
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.plant import Plant
 from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, json_msg, run,
@@ -45,6 +46,21 @@ class PlantNode(ParamNode):
         Param('publish_forces', True, 'publish emva/forces every period'),
         Param('resend_period', 0.2, 'wall time after which a waiting plant re-sends its '
               'state (start-up, lost messages)', 's', 0.01, 10.0),
+        Param('watchdog_periods', 50, 'free-running: periods without a command before both '
+              'coils are de-energized', '1', 1, 1_000_000),
+        Param('fault.supply_scale', 1.0, 'supply voltage sag: fraction of V_app', '1', 0.0, 1.5),
+        Param('fault.open_coil', 'none', 'open-circuit coil', choices=('none', 'upper', 'lower')),
+        Param('fault.sensor_noise', 0.0, 'position-sensor noise (standard deviation)', 'm',
+              0.0, 1e-3),
+        Param('fault.sensor_quantization', 0.0, 'position-sensor quantum (0: none)', 'm',
+              0.0, 1e-3),
+        Param('fault.gas_spike', 0.0, 'extra cylinder pressure on the valve face', 'Pa',
+              0.0, 2e7),
+        Param('fault.gas_spike_duration', 0.0, 'duration of the spike, from the set', 's',
+              0.0, 10.0),
+        Param('fault.added_friction', 0.0, 'extra viscous friction on the valve stem',
+              'N s/m', 0.0, 1e4),
+        Param('fault.seed', 0, 'seed of the sensor noise', '1', 0, 2**31 - 1),
     )
 
     def __init__(self, **kwargs: Any) -> None:
@@ -54,6 +70,10 @@ class PlantNode(ParamNode):
         self.plant.reset('closed', current_upper=self.value('initial_current'),
                          t0=self.value('start_time'))
         self.detector = EventDetector(params.mechanics.lift)
+        self.sensor = Sensor(self.plant.period, self.value('fault.seed'))
+        self.plant.faults = self.faults_from_params({})
+        self.since_command = 0
+        self.watchdog_tripped = False
         self.pending: dict[str, Any] = {}  # stamp-keyed inputs for the next step
         self.reference: JointState | None = None
         self.last_volts = (0.0, 0.0)
@@ -98,6 +118,10 @@ class PlantNode(ParamNode):
             return
         if not self.value('lockstep'):
             self.last_volts = volts
+            self.since_command = 0
+            if self.watchdog_tripped:
+                self.watchdog_tripped = False
+                self.fault('watchdog_recovered', 'commands are arriving again')
             return
         stamp = stamp_ns(msg.header.stamp)
         if stamp != self.now_ns:
@@ -108,6 +132,25 @@ class PlantNode(ParamNode):
             return
         self.pending['command'] = volts
         self.try_step()
+
+    # -- faults -------------------------------------------------------------------------
+    def faults_from_params(self, changes: dict[str, Any]) -> Faults:
+        """Faults from the fault.* parameters (``changes`` override the current values)."""
+        get = lambda k: changes.get(f'fault.{k}', self.value(f'fault.{k}'))  # noqa: E731
+        duration = get('gas_spike_duration')
+        until = self.plant.t + duration if duration > 0 else -math.inf
+        if 'fault.gas_spike' not in changes and 'fault.gas_spike_duration' not in changes:
+            until = getattr(self.plant, 'faults', Faults()).gas_spike_until
+        return Faults(get('supply_scale'), get('open_coil'), get('sensor_noise'),
+                      get('sensor_quantization'), get('gas_spike'), until, get('added_friction'))
+
+    def on_params(self, changes: dict[str, Any]) -> None:
+        if any(k.startswith('fault.') for k in changes):
+            faults = self.faults_from_params(changes)  # ValueError: refused, unchanged
+            self.plant.faults = faults
+            if 'fault.seed' in changes:
+                self.sensor = Sensor(self.plant.period, changes['fault.seed'])
+            self.fault('fault_injected', ', '.join(f'{k}={v}' for k, v in changes.items()))
 
     def checked_volts(self, msg: JointState) -> tuple[float, float] | None:
         """Command voltages, or None (rejected). Non-finite: rejected and counted;
@@ -149,8 +192,16 @@ class PlantNode(ParamNode):
 
     # -- stepping -----------------------------------------------------------------------
     def free_run(self) -> None:
-        if not self.paused:
-            self.advance(self.last_volts)
+        if self.paused:
+            return
+        self.since_command += 1
+        if self.since_command > self.value('watchdog_periods') and not self.watchdog_tripped:
+            self.watchdog_tripped = True
+            vs = self.plant.supply
+            self.last_volts = (-vs, -vs)  # drive both currents to zero, then nothing
+            self.fault('watchdog', f'no command for {self.value("watchdog_periods")} '
+                       'periods: both coils de-energized')
+        self.advance(self.last_volts)
 
     def advance(self, volts: tuple[float, float]) -> None:
         ref = self.reference
@@ -204,8 +255,9 @@ class PlantNode(ParamNode):
         msg = self._state
         set_stamp(msg.header.stamp, ns)
         vu, vl = self.plant.applied
-        msg.position = [s.x_a, s.x_v, s.current_upper, s.current_lower]
-        msg.velocity = [s.v_a, s.v_v, s.flux_upper, s.flux_lower]
+        xa, xv, va, vv = self.sensor.read(s.x_a, s.x_v, s.v_a, s.v_v, self.plant.faults)
+        msg.position = [xa, xv, s.current_upper, s.current_lower]
+        msg.velocity = [va, vv, s.flux_upper, s.flux_lower]
         msg.effort = [s.force_lower - s.force_upper, s.gas, vu, vl]
         self.pub_state.publish(msg)
         if self.value('publish_forces'):

@@ -1,0 +1,127 @@
+"""Fault injection and the watchdog (issue 6): each fault has its documented effect."""
+import json
+import math
+import time
+
+import pytest
+
+from emva_ros.core.controller import ValveController
+from emva_ros.core.faults import Faults, Sensor
+from emva_ros.core.plant import Plant
+from emva_ros.core.simulation import measure
+
+
+def opening(paper, faults: Faults, steps: int = 120):
+    """An open-loop opening under ``faults``: (impacts, plant)."""
+    ctl = ValveController(paper, law='open_loop', phase='closed')
+    plant = Plant(paper)
+    plant.reset('closed', current_upper=ctl.settings.hold_current)
+    plant.faults = faults
+    impacts = []
+    for _ in range(steps):
+        impacts += plant.step(*ctl.step(measure(plant), True))
+    return impacts, plant
+
+
+def landed(impacts):
+    return [i for i in impacts if i.surface == 'lower_pole']
+
+
+def test_healthy_opening_lands(paper):
+    impacts, _ = opening(paper, Faults())
+    assert landed(impacts)
+
+
+def test_open_lower_coil_makes_the_catch_miss(paper):
+    impacts, plant = opening(paper, Faults(open_coil='lower'))
+    assert not landed(impacts)
+    assert plant.coil_currents()[1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_supply_sag_clips_the_commands(paper):
+    _, plant = opening(paper, Faults(supply_scale=0.5), steps=5)
+    assert max(abs(v) for v in plant.applied) <= 12.0 + 1e-12
+
+
+def test_added_friction_slows_the_flight(paper):
+    healthy, _ = opening(paper, Faults())
+    rubbing, _ = opening(paper, Faults(added_friction=300.0))
+    assert not landed(rubbing) or landed(rubbing)[0].speed < landed(healthy)[0].speed
+
+
+def test_gas_spike_pushes_the_seated_valve_closed(paper):
+    plant = Plant(paper)
+    plant.reset('closed', current_upper=9.0)
+    quiet = plant.signals().gas
+    plant.faults = Faults(gas_spike=1e6, gas_spike_until=plant.t + 1e-3)
+    assert plant._load() == pytest.approx(quiet - 1e6 * paper.face_area, rel=1e-6)
+    plant.t += 2e-3
+    assert plant._load() == pytest.approx(quiet, abs=1e-9)
+
+
+def test_sensor_noise_and_quantization(paper):
+    s = Sensor(1e-4, seed=3)
+    f = Faults(sensor_noise=1e-5, sensor_quantization=1e-5)
+    xs = [s.read(1e-3, 0.5e-3, 0.0, 0.0, f) for _ in range(200)]
+    assert all(abs(x[0] / 1e-5 - round(x[0] / 1e-5)) < 1e-6 for x in xs)
+    spread = max(x[0] for x in xs) - min(x[0] for x in xs)
+    assert 2e-5 <= spread < 1e-4
+    assert Sensor(1e-4).read(1e-3, 0.0, 0.5, 0.0, Faults()) == (1e-3, 0.0, 0.5, 0.0)
+
+
+@pytest.mark.parametrize('bad', [dict(open_coil='both'), dict(supply_scale=-1.0),
+                                 dict(added_friction=math.nan)])
+def test_bad_fault_values_are_refused(bad):
+    with pytest.raises(ValueError):
+        Faults(**bad)
+
+
+def test_fault_parameters_and_watchdog_through_the_node(tmp_path):
+    """Live fault set -> fault event; free-running without commands -> watchdog,
+    coils de-energized; commands back -> recovered."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from emva_ros.nodes.plant_node import PlantNode
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        plant = PlantNode(context=ctx, parameter_overrides=[
+            Parameter('lockstep', value=False), Parameter('real_time_factor', value=1.0),
+            Parameter('watchdog_periods', value=20)])
+        probe = rclpy.create_node('probe', context=ctx)
+        faults = []
+        probe.create_subscription(String, 'emva/faults', lambda m: faults.append(
+            json.loads(m.data)), 100)
+        cmd = probe.create_publisher(JointState, 'emva/command', 10)
+        ex = EventsExecutor(context=ctx)
+        ex.add_node(plant)
+        ex.add_node(probe)
+
+        def spin(seconds):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.01)
+        result = plant.set_parameters([Parameter('fault.supply_scale', value=2.0)])[0]
+        assert not result.successful and 'fault.supply_scale' in result.reason
+        assert plant.set_parameters([Parameter('fault.supply_scale', value=0.8)])[0].successful
+        assert plant.plant.faults.supply_scale == 0.8
+        spin(0.5)  # well over 20 periods of 100 us without a command
+        assert plant.watchdog_tripped
+        assert plant.last_volts == (-plant.plant.supply, -plant.plant.supply)
+        end = time.monotonic() + 10
+        while cmd.get_subscription_count() == 0 and time.monotonic() < end:
+            spin(0.05)
+        for _ in range(5):
+            cmd.publish(JointState(effort=[0.0, 0.0]))
+            spin(0.05)  # each command recovers; 20 periods later it trips again
+        spin(0.2)
+        kinds = [f['kind'] for f in faults]
+        assert kinds[:3] == ['fault_injected', 'watchdog', 'watchdog_recovered'], kinds
+        probe.destroy_node()
+        plant.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
