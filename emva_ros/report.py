@@ -75,6 +75,18 @@ def _save(fig, out: Path, name: str) -> Path:
     return path
 
 
+def _panel(ax, x: np.ndarray, lines: list[tuple], ylabel: str, xlabel: str | None = None,
+           **legend) -> None:
+    """Plot (y, label[, style]) lines on ``ax`` with labels, legend and grid."""
+    for y, label, *style in lines:
+        ax.plot(x, y, *style, label=label, lw=1)
+    ax.set_ylabel(ylabel)
+    if xlabel:
+        ax.set_xlabel(xlabel)
+    ax.legend(loc='upper right', **legend)
+    ax.grid(alpha=0.3)
+
+
 def dynamic_figures(data: dict, p: PlantParams, out: Path) -> list[Path]:
     """Figures from the recorded run."""
     s, r = data['state'], data['reference']
@@ -86,19 +98,13 @@ def dynamic_figures(data: dict, p: PlantParams, out: Path) -> list[Path]:
     va, vv = s[:, 5], s[:, 6]
     vu_, vl_ = s[:, 11], s[:, 12]
     rt = r[:, 0] - s[0, 0]
+    ms = 'time [ms]'
     fig, ax = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
     ax[0].plot(rt * 1e3, r[:, 2] * 1e3, 'k--', lw=1, label='reference lift')
-    ax[0].plot(t * 1e3, (xv - seat) * 1e3, label='valve lift')
-    ax[0].plot(t * 1e3, (xa + 0.5 * p.stroke) * 1e3, lw=1, label='armature travel')
-    ax[0].set_ylabel('lift, travel [mm]')
-    ax[0].legend(loc='upper right')
-    ax[0].grid(alpha=0.3)
-    ax[1].plot(t * 1e3, va, label='armature')
-    ax[1].plot(t * 1e3, vv, label='valve')
-    ax[1].set_ylabel('velocity [m/s]')
-    ax[1].set_xlabel('time [ms]')
-    ax[1].legend(loc='upper right')
-    ax[1].grid(alpha=0.3)
+    _panel(ax[0], t * 1e3, [((xv - seat) * 1e3, 'valve lift'),
+                            ((xa + 0.5 * p.stroke) * 1e3, 'armature travel')],
+           'lift, travel [mm]')
+    _panel(ax[1], t * 1e3, [(va, 'armature'), (vv, 'valve')], 'velocity [m/s]', ms)
     paths.append(_save(fig, out, 'lift_time'))
 
     fig, ax = plt.subplots(figsize=(10, 4.5))
@@ -117,46 +123,28 @@ def dynamic_figures(data: dict, p: PlantParams, out: Path) -> list[Path]:
     paths.append(_save(fig, out, 'lift_crank'))
 
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    ax[0].plot(t * 1e3, iu, label='upper (closer) coil')
-    ax[0].plot(t * 1e3, il, label='lower (opener) coil')
-    ax[0].set_ylabel('current [A]')
-    ax[0].legend(loc='upper right')
-    ax[0].grid(alpha=0.3)
-    ax[1].plot(t * 1e3, vu_, label='upper')
-    ax[1].plot(t * 1e3, vl_, label='lower')
-    ax[1].set_ylabel('voltage [V]')
-    ax[1].set_xlabel('time [ms]')
-    ax[1].grid(alpha=0.3)
+    _panel(ax[0], t * 1e3, [(iu, 'upper (closer) coil'), (il, 'lower (opener) coil')],
+           'current [A]')
+    _panel(ax[1], t * 1e3, [(vu_, 'upper'), (vl_, 'lower')], 'voltage [V]', ms)
     paths.append(_save(fig, out, 'coils'))
 
     f = data['forces']
     if f.size > 1:
         ft = f[:, 0] - s[0, 0]
         fig, ax = plt.subplots(figsize=(10, 4.5))
-        for k, label in ((1, 'upper magnet'), (2, 'lower magnet'), (3, 'upper spring'),
-                         (4, 'lower spring'), (6, 'friction'), (7, 'gas'), (13, 'inertia')):
-            ax.plot(ft * 1e3, f[:, k], lw=1, label=label)
-        ax.set_xlabel('time [ms]')
-        ax.set_ylabel('force [N] (springs, friction, gas: downward +)')
-        ax.legend(loc='upper right', ncol=4, fontsize=8)
-        ax.grid(alpha=0.3)
+        _panel(ax, ft * 1e3, [(f[:, k], label) for k, label in (
+            (1, 'upper magnet'), (2, 'lower magnet'), (3, 'upper spring'), (4, 'lower spring'),
+            (6, 'friction'), (7, 'gas'), (13, 'inertia'))],
+            'force [N] (springs, friction, gas: downward +)', ms, ncol=4, fontsize=8)
         paths.append(_save(fig, out, 'forces'))
         fig, ax = plt.subplots(figsize=(10, 3.5))
-        ax.plot(ft * 1e3, f[:, 11], lw=1, label='armature')
-        ax.plot(ft * 1e3, f[:, 12], lw=1, label='valve')
-        ax.set_xlabel('time [ms]')
-        ax.set_ylabel('acceleration [m/s$^2$]')
-        ax.legend()
-        ax.grid(alpha=0.3)
+        _panel(ax, ft * 1e3, [(f[:, 11], 'armature'), (f[:, 12], 'valve')],
+               'acceleration [m/s$^2$]', ms)
         paths.append(_save(fig, out, 'accelerations'))
     dt = np.diff(s[:, 0], prepend=s[0, 0])
     fig, ax = plt.subplots(figsize=(10, 3.5))
-    ax.plot(t * 1e3, np.cumsum(vu_ * iu * dt), label='upper coil')
-    ax.plot(t * 1e3, np.cumsum(vl_ * il * dt), label='lower coil')
-    ax.set_xlabel('time [ms]')
-    ax.set_ylabel('electrical energy in [J]')
-    ax.legend()
-    ax.grid(alpha=0.3)
+    _panel(ax, t * 1e3, [(np.cumsum(vu_ * iu * dt), 'upper coil'),
+                         (np.cumsum(vl_ * il * dt), 'lower coil')], 'electrical energy in [J]', ms)
     paths.append(_save(fig, out, 'energy'))
     return paths
 
