@@ -107,6 +107,10 @@ def test_fault_parameters_and_watchdog_through_the_node(tmp_path):
                 ex.spin_once(timeout_sec=0.01)
         result = plant.set_parameters([Parameter('fault.supply_scale', value=2.0)])[0]
         assert not result.successful and 'fault.supply_scale' in result.reason
+        assert 'Max: 1.5' in result.reason  # what is allowed (rclpy's range check)
+        ro = plant.set_parameters([Parameter('control_period', value=2e-4)])[0]
+        assert not ro.successful and 'control_period' in ro.reason and 'read-only' in ro.reason
+        assert plant.plant.period == 1e-4
         assert plant.set_parameters([Parameter('fault.supply_scale', value=0.8)])[0].successful
         assert plant.plant.faults.supply_scale == 0.8
         spin(0.5)  # well over 20 periods of 100 us without a command
