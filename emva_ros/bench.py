@@ -167,7 +167,7 @@ class Bench:
         total: dict[str, int] = {}
         for node in self.nodes.values():
             for topic, n in node.sent.items():
-                if topic in logger._types:
+                if topic in logger.recorded_topics:
                     total[topic] = total.get(topic, 0) + n
         return total
 
@@ -209,7 +209,7 @@ class Bench:
             self.context.try_shutdown()
         events = [event_row(e) for e in self.plant.events]
         cycles = max(int(self.cycle()), 1)
-        totals = summarize_rows(self.plant.events, cycles)
+        totals = summarize(self.plant.events, cycles)
         summary = {
             'sim_time_s': sim, 'wall_time_s': wall,
             'real_time_factor': sim / wall if wall > 0 else None,
@@ -245,14 +245,6 @@ def event_row(e: dict) -> dict[str, Any]:
             'peak_current_a': e['peak_current'], 'holding_current_a': e['holding_current'],
             'energy_j': e['energy'], 'copper_loss_j': e['copper_loss'],
             'timing_error_deg': e['timing_error_deg'], 'missed': e['missed']}
-
-
-def summarize_rows(events: list[dict], cycles: int) -> dict[str, Any]:
-    """Totals of ``core.events.summarize`` from event dicts."""
-    from emva_ros.core.events import ValveEvent
-    fields = ValveEvent.__dataclass_fields__
-    objs = [ValveEvent(**{k: v for k, v in e.items() if k in fields}) for e in events]
-    return summarize(objs, cycles)
 
 
 def print_table(summary: dict[str, Any]) -> None:

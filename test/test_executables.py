@@ -21,14 +21,30 @@ def test_every_executable_is_where_ros2run_looks():
         assert os.access(path, os.X_OK)
 
 
+def wait_for_node(name: str, proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Wait until node ``name`` is in the ROS graph (start-up time varies with load)."""
+    import rclpy
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        probe = rclpy.create_node('probe_graph', context=ctx)
+        end = time.monotonic() + timeout
+        while name not in probe.get_node_names():
+            assert proc.poll() is None, proc.communicate()[1].decode()
+            assert time.monotonic() < end, f'node {name} never appeared'
+            time.sleep(0.1)
+        probe.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
 @pytest.mark.parametrize('name', ('reference', 'controller', 'logger'))
 def test_node_executables_start_and_stop_on_sigint(name, tmp_path):
     proc = subprocess.Popen([str(resolve('emva_ros', name)), '--ros-args', '-p',
                              f'output_dir:={tmp_path}'] if name == 'logger' else
                             [str(resolve('emva_ros', name))],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
-    time.sleep(2.0)
-    assert proc.poll() is None, proc.communicate()[1].decode()
+    wait_for_node(name, proc)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err.decode()
@@ -82,8 +98,11 @@ def test_broken_config_stops_the_executable_with_one_line(tmp_path):
     out = subprocess.run([str(resolve('emva_ros', 'plant')), '--ros-args', '-p',
                           f'config:={bad}'], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
-    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
-    assert lines == [f'error: {bad}: mechanics.m_a: -1 is outside (0, inf] kg']
+    # ours: one line, no traceback (Fast DDS may add its own shared-memory warnings
+    # when several participants start at once; they are not ours to silence)
+    ours = [ln for ln in out.stderr.splitlines() if 'RTPS_TRANSPORT_SHM' not in ln
+            and ln.strip()]
+    assert ours == [f'error: {bad}: mechanics.m_a: -1 is outside (0, inf] kg']
 
 
 def test_broken_bench_config_names_file_and_key(tmp_path):

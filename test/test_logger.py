@@ -20,8 +20,10 @@ def start_logger(out: Path, flush: float = 0.1) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
-def publish(n: int) -> None:
-    """Publish n states once the logger has subscribed."""
+def publish(n: int, mcap: Path) -> None:
+    """Publish n states once the logger has subscribed; keep the publisher alive until
+    the bag file on disk holds all of them (a valid MCAP at every flush), so the test
+    does not depend on how fast a loaded machine runs the logger."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
@@ -41,10 +43,29 @@ def publish(n: int) -> None:
         for k in range(n):
             pub.publish(JointState(name=['armature'], position=[float(k)]))
             ex.spin_once(timeout_sec=0.0)
-        time.sleep(1.0)  # several flush intervals
+        end = time.monotonic() + 90.0
+        while not flushed(mcap, n):
+            assert time.monotonic() < end, f'{mcap} never held {n} messages'
+            ex.spin_once(timeout_sec=0.1)
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def count_messages(mcap: Path) -> int:
+    """Message records in an MCAP file, read record by record (mcap's StreamReader)."""
+    from mcap.stream_reader import StreamReader
+    with open(mcap, 'rb') as f:
+        return sum(type(r).__name__ == 'Message'
+                   for r in StreamReader(f, skip_magic=False).records)
+
+
+def flushed(mcap: Path, n: int) -> bool:
+    """True once the file on disk holds n messages."""
+    try:
+        return count_messages(mcap) >= n
+    except Exception:  # noqa: BLE001 - not created or not flushed yet
+        return False
 
 
 def read_positions(path: Path) -> list[float]:
@@ -57,7 +78,7 @@ def read_positions(path: Path) -> list[float]:
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_sigint_and_sigterm_finalize_the_bag(tmp_path, sig):
     proc = start_logger(tmp_path)
-    publish(N)
+    publish(N, tmp_path / 'bag' / 'bag_0.mcap')
     proc.send_signal(sig)
     proc.communicate(timeout=20)
     assert proc.returncode == 0
@@ -67,18 +88,14 @@ def test_sigint_and_sigterm_finalize_the_bag(tmp_path, sig):
 
 
 def test_after_sigkill_the_mcap_reads_up_to_the_last_flush(tmp_path):
-    from mcap.stream_reader import StreamReader
     proc = start_logger(tmp_path, flush=0.1)
-    publish(N)  # then 1 s: ten flush intervals
+    publish(N, tmp_path / 'bag' / 'bag_0.mcap')  # read back while the logger runs
     proc.kill()
     proc.communicate(timeout=20)
     mcap = tmp_path / 'bag' / 'bag_0.mcap'
     assert not (tmp_path / 'bag' / 'metadata.yaml').exists()  # never closed
     assert read_positions(mcap) == [float(k) for k in range(N)]  # rosbags, bare .mcap
-    with open(mcap, 'rb') as f:  # Foxglove's reference reader, record by record
-        msgs = [r for r in StreamReader(f, skip_magic=False).records
-                if type(r).__name__ == 'Message']
-    assert len(msgs) == N
+    assert count_messages(mcap) == N  # Foxglove's reference reader, record by record
 
 
 def test_an_existing_bag_is_never_overwritten(tmp_path):

@@ -173,19 +173,19 @@ def _interp_deg(prev: Sample | None, s: Sample, t: float) -> float:
     return (prev.crank_deg + span * (t - prev.t) / (s.t - prev.t)) % 720.0
 
 
-def summarize(events: list[ValveEvent], cycles: int) -> dict:
-    """Totals over a run: means and maxima of landing speed and transition time,
-    energy per cycle, missed catches."""
-    landed = [e.landing_velocity for e in events if e.landing_velocity is not None]
-    times = [e.transition_time for e in events if e.transition_time is not None]
-    seats = [e.seating_velocity for e in events if e.seating_velocity is not None]
+def summarize(events: list[ValveEvent | dict], cycles: int) -> dict:
+    """Totals over a run (events as objects or as their ``as_dict()``): means and maxima
+    of landing speed and transition time, energy per cycle, missed catches."""
+    rows = [e.as_dict() if isinstance(e, ValveEvent) else e for e in events]
+    pick = lambda key: [r[key] for r in rows if r[key] is not None]  # noqa: E731
     mean = lambda xs: sum(xs) / len(xs) if xs else None  # noqa: E731
+    landed, times = pick('landing_velocity'), pick('transition_time')
     return {
-        'transitions': len(events),
+        'transitions': len(rows),
         'mean_landing_velocity_m_s': mean(landed),
         'max_landing_velocity_m_s': max(landed) if landed else None,
-        'mean_seating_velocity_m_s': mean(seats),
+        'mean_seating_velocity_m_s': mean(pick('seating_velocity')),
         'mean_transition_time_ms': mean(times) * 1e3 if times else None,
-        'energy_per_cycle_j': sum(e.energy for e in events) / cycles if cycles else None,
-        'missed_catches': sum(e.missed for e in events),
+        'energy_per_cycle_j': sum(r['energy'] for r in rows) / cycles if cycles else None,
+        'missed_catches': sum(r['missed'] for r in rows),
     }

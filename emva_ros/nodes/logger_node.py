@@ -51,7 +51,7 @@ class LoggerNode(ParamNode):
         self.written = 0
         self.written_by_topic: Counter[str] = Counter()
         self.errors: list[str] = []
-        self._types: dict[str, str] = {}  # subscribed topic -> type
+        self.recorded_topics: dict[str, str] = {}  # subscribed topic -> type
         self._subs = []
         self._pending = list(self.value('topics'))
         wall_timer(self, self.value('flush_interval'), self.flush)
@@ -72,7 +72,7 @@ class LoggerNode(ParamNode):
         except BagError as exc:
             self.report(str(exc))
             return
-        for name, msgtype in self._types.items():
+        for name, msgtype in self.recorded_topics.items():
             self.bag.add_topic(name, msgtype)
         self.bags.append(path)
         self.get_logger().info(f'recording to {path}')
@@ -114,7 +114,7 @@ class LoggerNode(ParamNode):
                 continue
             sub = self.create_subscription(message_class(msgtype), name,
                                            self._writer(name), RECORD_QOS, raw=True)
-            self._types[name] = msgtype
+            self.recorded_topics[name] = msgtype
             self._subs.append(sub)
             self._pending.remove(name)
             if self.bag is not None:

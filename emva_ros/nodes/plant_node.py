@@ -224,8 +224,8 @@ class PlantNode(ParamNode):
     def detect(self, ref: JointState, impacts: list) -> None:
         s = self.plant.signals()
         y = self.plant.y
-        crank_deg = ref.position[0] * 57.29577951308232
-        sample = Sample(self.plant.t, crank_deg, ref.velocity[0] * 9.549296585513721,
+        sample = Sample(self.plant.t, math.degrees(ref.position[0]),
+                        ref.velocity[0] * 30.0 / math.pi,  # rad/s -> rpm
                         int(ref.position[4]), ref.position[3] > 0.5, s.lift, ref.position[1],
                         s.gap_upper, s.gap_lower, s.current_upper, s.current_lower,
                         sum(self.plant.energy), y[8] + y[9])
