@@ -2,6 +2,6 @@
 parameters: nodes.yaml   # the nodes' ROS parameters (bare names: share/emva_ros/config)
 rpm: 3000.0              # engine speed [rpm]
 cycles: 20               # four-stroke cycles to run (720 crank deg each)
-controller: open_loop    # open_loop, pid or lqr (see README: status of the closed loops)
+controller: pid          # open_loop, pid or lqr
 out: runs                # results go to <out>/<run name>/ (bag/, summary.json)
 real_time_factor: 0.0    # 0: as fast as possible; 1: real time

@@ -16,7 +16,7 @@ import control
 import numpy as np
 
 from emva_ros.core import linear
-from emva_ros.core.controller import PAPER_LQR_GAIN, ValveController
+from emva_ros.core.controller import PAPER_LQR_GAIN, ControllerSettings, ValveController
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.plant import Plant
 from emva_ros.core.reference import EngineReference, EngineSettings
@@ -27,9 +27,10 @@ PAPER_EIGS = np.array([-0.2372 + 3.4743j, -0.2372 - 3.4743j, -2.126 + 11.293j,
 PAPER_PID = (38020.0, 520.0, 7.85)
 
 
-def run_law(p, law: str, rpm: float, cycles: int, close_deg: float = 230.0) -> list[dict]:
+def run_law(p, law: str, rpm: float, cycles: int, close_deg: float = 230.0,
+            **settings) -> list[dict]:
     """Valve events of an offline lockstep run."""
-    ctl = ValveController(p, law=law)
+    ctl = ValveController(p, ControllerSettings(**settings), law=law)
     plant = Plant(p)
     plant.reset('closed', current_upper=ctl.settings.hold_current, t0=1e-3)
     ref = EngineReference(EngineSettings(rpm=rpm, close_deg=close_deg), t0=1e-3)
@@ -120,12 +121,14 @@ def pid_rise_section(p) -> list[str]:
 
 def transitions_section(p, cycles: int) -> list[str]:
     results = {law: run_law(p, law, 3000.0, cycles) for law in ('open_loop', 'pid', 'lqr')}
+    results['lqr (printed K)'] = run_law(p, 'lqr', 3000.0, cycles, lqr_gain_source='paper')
     lines = ['## Landing velocity and transition time (conclusion, Figs 13, 16-17)', '',
              'Offline lockstep runs (the same core the nodes run), 3000 rpm, '
              f'{cycles} cycles; definitions in msg_docs/valve_events.md (5-95 % of the valve '
              'lift; landing = armature at its pole face; seating = valve at its seat).', '',
              '| controller | opening 5-95 % | opening landing | closing 5-95 % | closing '
-             'landing | closing seating | missed catches |', '|---|---|---|---|---|---|---|']
+             'landing | closing seating | missed catches |', '|---|---|---|---|---|---|---|',
+             ]
     for law, ev in results.items():
         o, c = stats(ev, 'opening'), stats(ev, 'closing')
         lines.append(f"| {law} | {f3(o['time_ms'], ' ms')} | {f3(o['landing'], ' m/s')} | "
@@ -135,10 +138,13 @@ def transitions_section(p, cycles: int) -> list[str]:
     ol = [e for e in results['open_loop'] if not e['missed']]
     t_ol = [e['transition_time'] * 1e3 for e in ol if e['transition_time']]
     v_ol = [e['landing_velocity'] for e in ol]
-    best = min((e['landing_velocity'] for ev in results.values() for e in ev
-                if e['landing_velocity'] is not None), default=None)
-    closed_ok = all(stats(results[law], k)['missed'] == 0 for law in ('pid', 'lqr')
-                    for k in ('opening', 'closing'))
+    def meets(law):
+        ev = results[law]
+        return all(not e['missed'] and e['landing_velocity'] <= 0.23
+                   and e['transition_time'] is not None and e['transition_time'] <= 3.6e-3
+                   for e in ev)
+    worst = {law: max((e['landing_velocity'] or math.inf) for e in results[law])
+             for law in ('pid', 'lqr', 'lqr (printed K)')}
     lines += ['', 'Paper: uncontrolled 0.52 m/s, controlled 0.23 m/s, transition 3.42 ms.',
               f'- Transition time: open loop {min(t_ol):.2f}-{max(t_ol):.2f} ms: '
               + ('**reproduced** within 10 %.' if all(abs(x - 3.42) < 0.342 for x in t_ol)
@@ -146,16 +152,23 @@ def transitions_section(p, cycles: int) -> list[str]:
               f'- Uncontrolled landing: {min(v_ol):.2f}-{max(v_ol):.2f} m/s against 0.52: '
               + ('**reproduced** within 20 %.' if all(abs(v - 0.52) < 0.104 for v in v_ol)
                  else '**not reproduced**.'),
-              f'- Controlled landing: best single landing of any law {f3(best, " m/s")}; '
-              + ('no missed catch.' if closed_ok else 'the closed loops miss catches.')
-              + ' **Not reproduced** (target 0.23 m/s with every catch made).',
-              '', 'Why, as measured on this model while building the controllers (see the '
-              'issue notes): with Table 2 damping the catching magnet must add about 0.6 J '
-              'in the last 2 mm; under a constant catch current the 1/g^2 pull overtakes '
-              'the springs near the face (an unstable run-in), so constant-current catches '
-              'land hard; the 24 V supply slews the flux slowly, so the catch flux has to be '
-              'built early; the hand-over to the holding flux then pulls the armature in '
-              'hard, and the flux plan found on the model is fragile from cycle to cycle.', '']
+              *[f'- Controlled landing, {law}: worst {f3(worst[law], " m/s")} ('
+                + ('**reproduced**: every catch at or below 0.23 m/s within 3.6 ms).'
+                   if meets(law) else '**not reproduced**).')
+                for law in ('pid', 'lqr', 'lqr (printed K)')],
+              '', 'How, and what it owes the paper: the soft landings come from the '
+              'feed-forward, a catch-coil flux profile (constant flux, then a ramp at the '
+              'supply\'s slew rate to a pull just above the face\'s spring load) searched on '
+              'the plant model itself. With the paper\'s weights the feedback barely acts '
+              '(PID section above; the LQR designed by control.lqr with q = 1.18, R = '
+              '2.18e-7 and C = the armature position, the measured output, has gains of a '
+              'few N/m). The printed K, which does act, lands harder. Why a profile and not '
+              'a constant current (measured while building the controllers): with Table 2 '
+              'damping the catching magnet must add about 0.6 J in the last 2 mm; a '
+              'constant current\'s 1/g^2 pull overtakes the springs near the face (an '
+              'unstable run-in), so constant-current catches land hard (the open loop '
+              'above); the 24 V supply slews the flux slowly, so the catch flux has to be '
+              'built early.', '']
     return lines
 
 

@@ -66,15 +66,18 @@ class ControllerSettings:
     pid_i_limit: float = 200.0       # N, anti-windup bound on the integral force
     lqr_q: float = 1.18              # eq (29) q
     lqr_r: float = 2.18e-7           # eq (29) R
-    lqr_gain_source: str = 'paper'   # 'paper' (printed K) or 'design' (control.lqr)
-    lqr_output: str = 'state'        # C of Q = q C'C: 'state' (I), 'armature', 'valve'
-    capture_gap: float = 6e-4        # m, gap at which the flight hands over to holding
+    lqr_gain_source: str = 'design'  # 'design' (control.lqr) or 'paper' (printed K)
+    lqr_output: str = 'armature'     # C of Q = q C'C: 'armature' (measured), 'valve', 'state'
+    capture_gap: float = 6e-4        # m, open loop: gap at which the flight hands over
+    capture_margin: float = 1.05     # 1, closed loop: soft-capture pull / face spring load
+    plan_max_time: float = 8e-3      # s, closed loop: longest planned flight
     catch_timeout: float = 8e-3      # s, flight time after which the catch is abandoned
     blend_time: float = 1e-3         # s, bumpless blend after a law swap
 
     def __post_init__(self) -> None:
         positive = ('hold_current', 'flux_beta', 'pid_tf', 'lqr_q', 'lqr_r', 'landing_speed',
-                    'capture_gap', 'catch_timeout', 'blend_time')
+                    'capture_gap', 'capture_margin', 'plan_max_time', 'catch_timeout',
+                    'blend_time')
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -144,6 +147,10 @@ class FlightLaw:
         i = self.magnet.current(flux, max(gap, 0.0)) - self.p.magnet.pm_bias_current
         return min(max(i, 0.0), self.i_max)
 
+    def capture_gap(self) -> float:
+        """Gap [m] below which the flight hands over to holding."""
+        return self.s.capture_gap
+
     def current_for(self, force_toward_face: float, gap: float) -> float:
         """Invert the magnet: current [A] that pulls with ``force_toward_face`` [N]."""
         if force_toward_face <= 0.0:
@@ -162,21 +169,31 @@ class OpenLoopLaw(FlightLaw):
 
 
 class FlightPlan:
-    """A flight's feed-forward and reference: constant catch-coil flux from the release.
+    """A flight's feed-forward and reference: a slew-limited catch-coil flux profile.
 
-    Constant flux, not current: the supply slews the flux at only about V_app (eq 6), so
-    the flux the end of the flight needs must be built early; and at constant flux the
-    unsaturated pull (F = lambda^2 / 4 K_ka) does not grow as 1/g^2, so there is no run-in
-    to the face. ``flux`` is found by bisection on the plant model itself (``Plant`` with
-    the sequencer), so release drag, stem compliance, lash and damping are the model's;
-    the model's armature trajectory under it is the reference ``at(t)``.
+    The catching coil holds a constant flux ``flux`` from the release command until
+    ``ramp_time``, then is driven (at the supply's slew rate) to the soft-capture flux,
+    whose pull is ``capture_margin`` times the spring load at the target face; holding
+    begins at contact. Constant flux, not current: at constant flux the unsaturated pull
+    (F = lambda^2 / 4 K_ka) does not grow as 1/g^2, so there is no run-in; and the ramp
+    makes the pull follow the rising spring load into the face.
+
+    (flux, ramp_time) are searched on the plant model itself (``Plant`` with the
+    sequencer: release drag, stem compliance, lash, damping are the model's) for the
+    lowest landing speed within ``plan_max_time``; the model's armature trajectory
+    under the chosen profile is the feedback laws' reference ``at(t)``.
     """
 
     def __init__(self, p: PlantParams, direction: int, s: 'ControllerSettings',
                  period: float) -> None:
         self.direction, self.period = direction, period
-        self.flux, self.landing_speed, self.table = _plan(p, direction, s, period)
+        (self.flux, self.ramp_time, self.soft_flux, self.landing_speed,
+         self.table) = _plan(p, direction, s, period)
         self.duration = len(self.table) * period
+
+    def flux_at(self, tau: float) -> float:
+        """Planned catch-coil flux [Wb] ``tau`` seconds after the command."""
+        return self.flux if tau < self.ramp_time else self.soft_flux
 
     def at(self, tau: float) -> tuple[float, float]:
         """Planned armature (x [m], v [m/s]) ``tau`` seconds after the command."""
@@ -184,38 +201,53 @@ class FlightPlan:
         return self.table[k]
 
 
-class _ConstantFluxLaw(FlightLaw):
-    """Catching coil held at one flux linkage (used to make the plan)."""
+class _ProfileLaw(FlightLaw):
+    """Catching coil following a fixed flux profile (used to make the plan)."""
 
-    name = '_constant_flux'
+    name = '_profile'
 
-    def __init__(self, p: PlantParams, s: ControllerSettings, period: float,
-                 flux: float) -> None:
+    def __init__(self, p: PlantParams, s: ControllerSettings, period: float, flux: float,
+                 ramp_time: float, soft_flux: float) -> None:
         super().__init__(p, s, period)
-        self.flux = flux
+        self.flux, self.ramp_time, self.soft_flux = flux, ramp_time, soft_flux
 
     def demand(self, m: Measurement, flight: Flight) -> float:
-        return self.flux_current(self.flux, 0.5 * self.p.stroke - flight.direction * m.x_a)
+        lam = self.flux if flight.tau(m.t) < self.ramp_time else self.soft_flux
+        return self.flux_current(lam, 0.5 * self.p.stroke - flight.direction * m.x_a)
+
+    def capture_gap(self) -> float:
+        return 0.0  # hold from contact on
+
+
+def soft_capture_flux(p: PlantParams, s: 'ControllerSettings', direction: int) -> float:
+    """Flux [Wb] whose pull at contact is capture_margin times the face's spring load."""
+    mag, geo = make_magnet(p.magnet), ValveGeometry(p)
+    m = p.mechanics
+    load = (m.preload_force + m.k_u * geo.half if direction < 0 else
+            (m.k_l * geo.r + m.k_u) * geo.half)
+    current = mag.current_for_force(s.capture_margin * load, 0.0)
+    return mag.flux(current, 0.0)
 
 
 @functools.lru_cache(maxsize=32)
-def _plan(p: PlantParams, direction: int, settings: ControllerSettings,
-          period: float) -> tuple[float, float, tuple[tuple[float, float], ...]]:
-    """Bisection on the model: (flux [Wb], landing speed [m/s], trajectory) of a flight."""
+def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: float
+          ) -> tuple[float, float, float, float, tuple[tuple[float, float], ...]]:
+    """Search (flux, ramp time) on the model: lowest landing speed within the time limit.
+    Returns (flux, ramp_time, soft_flux, landing_speed, trajectory)."""
     start = 'closed' if direction > 0 else 'open'
     target = 'lower_pole' if direction > 0 else 'upper_pole'
-    flying = 'opening' if direction > 0 else 'closing'
     hold = settings.hold_current
-    lam_max = make_magnet(p.magnet).flux(p.coil.supply_voltage / p.coil.resistance, 0.0)
+    soft = soft_capture_flux(p, settings, direction)
+    steps = int(round(settings.plan_max_time / period))
 
-    def fly(flux: float) -> tuple[float, list[tuple[float, float]]]:
+    def fly(flux: float, ramp: float) -> tuple[float, list[tuple[float, float]]]:
         plant = Plant(p, period)
         plant.reset(start, current_upper=hold if direction > 0 else 0.0,
                     current_lower=hold if direction < 0 else 0.0)
         ctl = ValveController(p, settings, 'open_loop', period, phase=start)
-        ctl.law = _ConstantFluxLaw(p, settings, period, flux)
+        ctl.law = _ProfileLaw(p, settings, period, flux, ramp, soft)
         path = []
-        for _ in range(int(0.015 / period)):
+        for _ in range(steps):
             y = plant.y
             iu, il = plant.coil_currents()
             path.append((y[0], y[2]))
@@ -224,19 +256,20 @@ def _plan(p: PlantParams, direction: int, settings: ControllerSettings,
             if hits:
                 path.append((direction * 0.5 * p.stroke, 0.0))
                 return hits[0].speed, path
-            if direction * y[2] < 0.0 and ctl.phase == flying and plant.t > 1e-3:
-                break  # turned back: not caught
-        return 0.0, path
+        return math.inf, path
 
-    lo, hi = 0.0, lam_max
-    for _ in range(24):
-        mid = 0.5 * (lo + hi)
-        if fly(mid)[0] > settings.landing_speed:
-            hi = mid
-        else:
-            lo = mid
-    speed, path = fly(hi)
-    return hi, speed, tuple(path)
+    def search(fluxes, ramps):
+        return min(((fly(f, r)[0], f, r) for f in fluxes for r in ramps))
+
+    _, f0, r0 = search(np.linspace(0.1, 1.0, 10) * soft,
+                       np.arange(0.0, settings.plan_max_time, 0.5e-3))
+    speed, f1, r1 = search(np.linspace(0.94, 1.06, 5) * f0,
+                           np.clip(r0 + np.arange(-2, 3) * 1.25e-4, 0.0, None))
+    if not math.isfinite(speed):
+        raise ValueError(f'no flux profile catches the armature within '
+                         f'plan_max_time = {settings.plan_max_time} s')
+    speed, path = fly(f1, r1)
+    return f1, r1, soft, speed, tuple(path)
 
 
 class _TrackingLaw(FlightLaw):
@@ -258,9 +291,14 @@ class _TrackingLaw(FlightLaw):
     def demand(self, m: Measurement, flight: Flight) -> float:
         d, plan = flight.direction, self.plan(flight.direction)
         gap = max(self.model.half - d * m.x_a, 0.0)
-        x, v = plan.at(flight.tau(m.t))
-        pull = self.magnet.force(self.magnet.current(plan.flux, gap), gap)
+        tau = flight.tau(m.t)
+        x, v = plan.at(tau)
+        lam = plan.flux_at(tau)
+        pull = self.magnet.force(self.magnet.current(lam, gap), gap)
         return self.current_for(pull + d * self.error_force(m, x, v, flight), gap)
+
+    def capture_gap(self) -> float:
+        return 0.0  # the plan ends at contact: hold from contact on
 
 
 class PidLaw(_TrackingLaw):
@@ -400,7 +438,7 @@ class ValveController:
         elif self.flight is not None:
             f = self.flight
             gap = self.half - m.x_a if f.direction > 0 else m.x_a + self.half
-            captured = gap < self.settings.capture_gap
+            captured = gap < self.law.capture_gap()
             if captured or m.t - f.t0 > self.settings.catch_timeout:
                 self.phase = 'open' if f.direction > 0 else 'closed'
                 self.flight, self.blend, self.last_demand = None, None, 0.0
