@@ -30,12 +30,16 @@ def read_bag(path: Path) -> dict[str, list[bytes]]:
 
 
 def test_closed_loop_five_cycles_and_the_bag_holds_every_message(tmp_path):
-    bench = make_bench(tmp_path, 'run', controller='open_loop', cycles=5)
+    """The default bench (PID): five cycles, every catch made and soft, every message
+    in the bag."""
+    bench = make_bench(tmp_path, 'run', cycles=5)
+    assert bench.nodes['controller'].ctl.law.name == 'pid'
     summary = bench.run()
     events = summary['events']
     assert [e['kind'] for e in events] == ['opening', 'closing'] * 5
     assert not any(e['missed'] for e in events)
     assert summary['totals']['missed_catches'] == 0
+    assert summary['totals']['max_landing_velocity_m_s'] <= 0.23
     bag = read_bag(Path(summary['bag']))
     assert {t: len(m) for t, m in bag.items()} == summary['published']
     assert len(bag['/emva/valve_events']) == 10

@@ -1,5 +1,4 @@
 """Controllers in the core: swaps, refusals, the flight plan (issue 2)."""
-import math
 
 import pytest
 
