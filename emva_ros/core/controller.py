@@ -50,6 +50,13 @@ class Measurement:
     flux_lower: float
 
 
+def measure(plant: Plant) -> Measurement:
+    """The controller's view of a plant now (positions, velocities, currents, fluxes)."""
+    y = plant.y
+    iu, il = plant.coil_currents()
+    return Measurement(plant.t, y[0], y[1], y[2], y[3], iu, il, y[4], y[5])
+
+
 @dataclass(frozen=True)
 class ControllerSettings:
     """Tunable settings; defaults documented in config/bench.yaml."""
@@ -57,7 +64,6 @@ class ControllerSettings:
     hold_current: float = 9.0        # A, holding at a pole face (about 1.4 x the springs)
     catch_current: float = 32.0      # A, open-loop catch current
     catch_delay: float = 5e-4        # s, open loop: release to catch-coil switch-on
-    landing_speed: float = 0.1       # m/s, closed loop: planned speed at the pole face
     flux_beta: float = 0.5           # 1, flux-loop gain (1 = dead-beat)
     pid_kp: float = 38020.0          # N/m, eq (28)
     pid_ki: float = 520.0            # N/(m s), eq (28)
@@ -75,8 +81,8 @@ class ControllerSettings:
     blend_time: float = 1e-3         # s, bumpless blend after a law swap
 
     def __post_init__(self) -> None:
-        positive = ('hold_current', 'flux_beta', 'pid_tf', 'lqr_q', 'lqr_r', 'landing_speed',
-                    'capture_gap', 'capture_margin', 'plan_max_time', 'catch_timeout',
+        positive = ('hold_current', 'flux_beta', 'pid_tf', 'lqr_q', 'lqr_r', 'capture_gap',
+                    'capture_margin', 'plan_max_time', 'catch_timeout',
                     'blend_time')
         for name in positive:
             v = getattr(self, name)
@@ -193,12 +199,18 @@ class FlightPlan:
 
     def flux_at(self, tau: float) -> float:
         """Planned catch-coil flux [Wb] ``tau`` seconds after the command."""
-        return self.flux if tau < self.ramp_time else self.soft_flux
+        return profile_flux(tau, self.flux, self.ramp_time, self.soft_flux)
 
     def at(self, tau: float) -> tuple[float, float]:
         """Planned armature (x [m], v [m/s]) ``tau`` seconds after the command."""
         k = min(max(int(round(tau / self.period)), 0), len(self.table) - 1)
         return self.table[k]
+
+
+def profile_flux(tau: float, flux: float, ramp_time: float, soft_flux: float) -> float:
+    """The plan's catch-coil flux reference [Wb] ``tau`` s after the command (the flux
+    loop then slews to it as fast as the supply allows)."""
+    return flux if tau < ramp_time else soft_flux
 
 
 class _ProfileLaw(FlightLaw):
@@ -212,7 +224,7 @@ class _ProfileLaw(FlightLaw):
         self.flux, self.ramp_time, self.soft_flux = flux, ramp_time, soft_flux
 
     def demand(self, m: Measurement, flight: Flight) -> float:
-        lam = self.flux if flight.tau(m.t) < self.ramp_time else self.soft_flux
+        lam = profile_flux(flight.tau(m.t), self.flux, self.ramp_time, self.soft_flux)
         return self.flux_current(lam, 0.5 * self.p.stroke - flight.direction * m.x_a)
 
     def capture_gap(self) -> float:
@@ -248,11 +260,9 @@ def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: 
         ctl.law = _ProfileLaw(p, settings, period, flux, ramp, soft)
         path = []
         for _ in range(steps):
-            y = plant.y
-            iu, il = plant.coil_currents()
-            path.append((y[0], y[2]))
-            m = Measurement(plant.t, y[0], y[1], y[2], y[3], iu, il, y[4], y[5])
-            hits = [i for i in plant.step(*ctl.step(m, direction > 0)) if i.surface == target]
+            path.append((plant.y[0], plant.y[2]))
+            hits = [i for i in plant.step(*ctl.step(measure(plant), direction > 0))
+                    if i.surface == target]
             if hits:
                 path.append((direction * 0.5 * p.stroke, 0.0))
                 return hits[0].speed, path
@@ -364,7 +374,6 @@ class ValveController:
         self.p, self.settings, self.period = p, settings, period
         self.magnet = make_magnet(p.magnet)
         self.half = 0.5 * p.stroke
-        self.i_max = p.coil.supply_voltage / p.coil.resistance
         self.phase = phase
         self.flight: Flight | None = None
         self.law = self._make_law(law)

@@ -9,21 +9,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from emva_ros.core.controller import Measurement, ValveController
+from emva_ros.core.controller import ValveController, measure
 from emva_ros.core.events import EventDetector, Sample, ValveEvent
 from emva_ros.core.plant import Impact, Plant
 from emva_ros.core.reference import EngineReference
 
+__all__ = ['Simulation', 'Trace', 'measure', 'sample']
+
 TRACE_FIELDS = ('t', 'x_a', 'x_v', 'v_a', 'v_v', 'lift', 'current_upper', 'current_lower',
                 'voltage_upper', 'voltage_lower', 'force_upper', 'force_lower', 'crank_deg',
                 'lift_ref', 'valve_open', 'cylinder_pressure', 'energy_upper', 'energy_lower')
-
-
-def measure(plant: Plant) -> Measurement:
-    """The controller's view of the plant now."""
-    y = plant.y
-    iu, il = plant.coil_currents()
-    return Measurement(plant.t, y[0], y[1], y[2], y[3], iu, il, y[4], y[5])
 
 
 @dataclass

@@ -24,7 +24,7 @@ GAINS = {
     'pid.kp': 'pid_kp', 'pid.ki': 'pid_ki', 'pid.kd': 'pid_kd', 'pid.tf': 'pid_tf',
     'lqr.q': 'lqr_q', 'lqr.r': 'lqr_r', 'lqr.gain_source': 'lqr_gain_source',
     'hold_current': 'hold_current', 'catch_current': 'catch_current',
-    'catch_delay': 'catch_delay', 'landing_speed': 'landing_speed',
+    'catch_delay': 'catch_delay',
     'capture_gap': 'capture_gap', 'blend_time': 'blend_time',
 }
 SPECS = (
@@ -40,8 +40,6 @@ SPECS = (
     Param('catch_current', _D.catch_current, 'open-loop catch current', 'A', 0.0, 68.0),
     Param('catch_delay', _D.catch_delay, 'open loop: release to catch switch-on', 's',
           0.0, 0.02),
-    Param('landing_speed', _D.landing_speed, 'closed loop: planned landing speed', 'm/s',
-          0.01, 2.0),
     Param('capture_gap', _D.capture_gap, 'gap at which a flight hands over to holding', 'm',
           1e-6, 3e-3),
     Param('blend_time', _D.blend_time, 'bumpless blend after a swap', 's', 1e-5, 0.1),
