@@ -205,8 +205,7 @@ class PlantNode(ParamNode):
 
     def advance(self, volts: tuple[float, float]) -> None:
         ref = self.reference
-        p_cyl = ref.position[2] if ref is not None and len(ref.position) > 2 else None
-        impacts = self.plant.step(volts[0], volts[1], p_cyl)
+        impacts = self.plant.step(volts[0], volts[1], self._cylinder_pressure())
         self.steps += 1
         for imp in impacts:
             msg = JointState(name=[imp.surface], velocity=[imp.speed])
@@ -270,6 +269,7 @@ class PlantNode(ParamNode):
         self._last_publish = time.monotonic()
 
     def _cylinder_pressure(self) -> float | None:
+        """The reference's cylinder pressure [Pa], or None (port pressure) without one."""
         ref = self.reference
         return ref.position[2] if ref is not None and len(ref.position) > 2 else None
 

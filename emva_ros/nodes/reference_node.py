@@ -7,7 +7,7 @@ parameters (``rpm`` with ``rpm_ramp``, ``open_deg``, ``close_deg``, ``profile``,
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import fields, replace
 from typing import Any
 
 from sensor_msgs.msg import JointState
@@ -64,8 +64,9 @@ class ReferenceNode(ParamNode):
             return
         if self.engine is not None:
             self.engine.update(**live)
-        self.settings = self.engine.settings if self.engine else \
-            EngineSettings(**{**self.settings.__dict__, **live})
+            self.settings = self.engine.settings
+        else:
+            self.settings = replace(self.settings, **live)
 
     def on_state(self, state: JointState) -> None:
         ns = stamp_ns(state.header.stamp)
