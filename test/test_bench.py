@@ -164,3 +164,25 @@ def test_report_from_a_recorded_bag_has_every_figure_and_event(tmp_path):
     assert len(rows) == len(summary['events']) == 2
     for n, e in enumerate(summary['events']):
         assert f"| {n} | {e['cycle']} | {e['kind']} |" in text
+
+
+def test_engine_speed_and_timing_change_live_with_a_ramp(tmp_path):
+    """rpm with rpm_ramp and the valve timing are live reference parameters; an
+    out-of-range speed is refused naming the parameter."""
+    from rclpy.parameter import Parameter
+    bench = make_bench(tmp_path, 'live', cycles=2)
+    ref = bench.reference
+    while bench.cycle() < 0.2:
+        bench.executor.spin_once(timeout_sec=0.05)
+    bad = ref.set_parameters([Parameter('rpm', value=20000.0)])[0]
+    assert not bad.successful and 'rpm' in bad.reason
+    ok = ref.set_parameters([Parameter('rpm_ramp', value=20000.0),
+                             Parameter('rpm', value=4000.0), Parameter('close_deg', value=250.0)])
+    assert all(r.successful for r in ok)
+    t0, rpm0 = bench.plant.plant.t, ref.engine.rpm
+    while bench.plant.plant.t < t0 + 0.02:  # 20 ms at 20000 rpm/s: +400 rpm
+        bench.executor.spin_once(timeout_sec=0.05)
+    assert rpm0 == pytest.approx(3000.0)
+    assert ref.engine.rpm == pytest.approx(3400.0, abs=5.0)
+    assert ref.engine.settings.close_deg == 250.0
+    bench.finish(0.0, 0.0, False)
