@@ -144,6 +144,9 @@ class FlightLaw:
     def start(self, flight: Flight) -> None:
         """A new flight begins (reset law state)."""
 
+    def prepare(self) -> None:
+        """Do any slow set-up now rather than in the first flight."""
+
     def demand(self, m: Measurement, flight: Flight) -> float:
         """Catching-coil current [A] >= 0."""
         raise NotImplementedError
@@ -194,7 +197,7 @@ class FlightPlan:
                  period: float) -> None:
         self.direction, self.period = direction, period
         (self.flux, self.ramp_time, self.soft_flux, self.landing_speed,
-         self.table) = _plan(p, direction, s, period)
+         self.table) = _plan(p, direction, plan_settings(s), period)
         self.duration = len(self.table) * period
 
     def flux_at(self, tau: float) -> float:
@@ -239,6 +242,13 @@ def soft_capture_flux(p: PlantParams, s: 'ControllerSettings', direction: int) -
             (m.k_l * geo.r + m.k_u) * geo.half)
     current = mag.current_for_force(s.capture_margin * load, 0.0)
     return mag.flux(current, 0.0)
+
+
+def plan_settings(s: ControllerSettings) -> ControllerSettings:
+    """Only what the plan depends on (so a gain change does not re-plan)."""
+    return ControllerSettings(hold_current=s.hold_current, flux_beta=s.flux_beta,
+                              capture_margin=s.capture_margin, plan_max_time=s.plan_max_time,
+                              catch_timeout=s.catch_timeout)
 
 
 @functools.lru_cache(maxsize=32)
@@ -288,6 +298,11 @@ class _TrackingLaw(FlightLaw):
     def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
         super().__init__(p, s, period)
         self.plans: dict[int, FlightPlan] = {}
+
+    def prepare(self) -> None:
+        """Compute both flight plans now (they take about a second each)."""
+        self.plan(+1)
+        self.plan(-1)
 
     def plan(self, direction: int) -> FlightPlan:
         """The plan for a direction (computed once per parameter set, cached)."""
