@@ -228,10 +228,10 @@ Rhs = Callable[[Sequence[float], float, float, float], Sequence[float]]
 
 
 def _axpy(y: Sequence[float], a: float, k: Sequence[float]) -> tuple[float, ...]:
-    """y + a k for the 10-state vector (unrolled: the hot path)."""
+    """y + a k for the six dynamic states (unrolled: the hot path). The other four
+    (charges, copper losses) are quadratures the right-hand side never reads."""
     return (y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3],
-            y[4] + a * k[4], y[5] + a * k[5], y[6] + a * k[6], y[7] + a * k[7],
-            y[8] + a * k[8], y[9] + a * k[9])
+            y[4] + a * k[4], y[5] + a * k[5])
 
 
 def rk4_step(rhs: Rhs, y: Sequence[float], vu: float, vl: float, load: float, h: float,
