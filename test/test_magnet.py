@@ -27,6 +27,16 @@ def test_current_and_flux_are_inverse(magnet):
             assert magnet.current(magnet.flux(i, g), g) == pytest.approx(i, rel=1e-9)
 
 
+def test_hot_path_agrees_with_current_and_force(magnet):
+    """current_and_force (the plant's hot path, from flux) is force(current(flux))."""
+    for i in CURRENTS:
+        for g in GAPS:
+            lam = magnet.flux(i, g)
+            cur, force = magnet.current_and_force(lam, g)
+            assert cur == pytest.approx(i, rel=1e-9)
+            assert force == pytest.approx(magnet.force(i, g), rel=1e-9)
+
+
 def test_force_inversion(magnet):
     for i in CURRENTS:
         for g in GAPS:

@@ -318,8 +318,7 @@ class _TrackingLaw(FlightLaw):
         gap = max(self.model.half - d * m.x_a, 0.0)
         tau = flight.tau(m.t)
         x, v = plan.at(tau)
-        lam = plan.flux_at(tau)
-        pull = self.magnet.force(self.magnet.current(lam, gap), gap)
+        pull = self.magnet.current_and_force(plan.flux_at(tau), gap)[1]
         return self.current_for(pull + d * self.error_force(m, x, v, flight), gap)
 
     def capture_gap(self) -> float:

@@ -60,7 +60,7 @@ class InverseSquareMagnet(_Common):
         return self._l(gap) * current
 
     def current(self, flux: float, gap: float) -> float:
-        return flux / self._l(gap)
+        return self.current_and_force(flux, gap)[0]
 
     def force(self, current: float, gap: float) -> float:
         d = self.k_kb + gap
@@ -73,7 +73,7 @@ class InverseSquareMagnet(_Common):
         """(current, force) at flux linkage ``flux``: the plant's hot path."""
         d = self.k_kb + gap
         i = flux / (self.l_leak + 2.0 * self.k_ka / d)
-        return i, self.k_ka * i * i / (d * d)
+        return i, self.k_ka * i * i / (d * d)  # eq (4)
 
     def co_energy(self, current: float, gap: float) -> float:
         return 0.5 * self._l(gap) * current * current
@@ -100,9 +100,7 @@ class SaturatingMagnet(_Common):
         return math.copysign(self.lambda_s * -math.expm1(-abs(current) * f), current)
 
     def current(self, flux: float, gap: float) -> float:
-        f, _ = self._f(gap)
-        ratio = min(abs(flux) / self.lambda_s, self._EDGE)
-        return math.copysign(-math.log1p(-ratio) / f, flux)
+        return self.current_and_force(flux, gap)[0]
 
     def force(self, current: float, gap: float) -> float:
         f, df = self._f(gap)
