@@ -395,10 +395,13 @@ class ValveController:
         self.last_demand = 0.0
         self.switches: list[SwitchRecord] = []
 
-    def _make_law(self, name: str) -> FlightLaw:
+    def _make_law(self, name: str, settings: ControllerSettings | None = None) -> FlightLaw:
+        """A ready law: slow set-up (flight plans) is done here, not in a flight."""
         if name not in _LAW_CLASSES:
             raise ValueError(f'controller_type must be one of {list(LAWS)}, got {name!r}')
-        return _LAW_CLASSES[name](self.p, self.settings, self.period)
+        law = _LAW_CLASSES[name](self.p, settings or self.settings, self.period)
+        law.prepare()
+        return law
 
     # -- live changes -------------------------------------------------------------------
     def select(self, name: str, t: float) -> None:
@@ -416,7 +419,7 @@ class ValveController:
         Raises ``ValueError`` (and changes nothing) if the law cannot be built.
         """
         settings = replace(self.settings, **changes)
-        law = _LAW_CLASSES[self.law.name](self.p, settings, self.period)
+        law = self._make_law(self.law.name, settings)
         if self.flight is not None:
             law.start(self.flight)
         self.settings, self.law = settings, law

@@ -64,7 +64,6 @@ class ControllerNode(ParamNode):
         settings = ControllerSettings(**{f: self.value(p) for p, f in GAINS.items()})
         self.ctl = ValveController(params, settings, self.value('controller_type'),
                                    self.value('control_period'))
-        self.ctl.law.prepare()  # flight plans before the loop starts, not in it
         self.state: JointState | None = None
         self.reference: JointState | None = None
         self.answered: int | None = None
