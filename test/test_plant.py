@@ -123,3 +123,20 @@ def test_open_loop_releases_and_catches_both_ways(paper, rpm, window_deg):
     assert not any(e.missed for e in trace.events), [e.as_dict() for e in trace.events]
     for e in trace.events:
         assert e.landing_velocity > 0 and 2e-3 < e.transition_time < 6e-3
+
+
+def test_published_forces_balance_the_integrated_accelerations(paper):
+    """Signals (what /emva/forces publishes) recomputes the force laws of the rhs:
+    on each body they must sum to mass x the rhs acceleration, in flight and seated."""
+    plant = Plant(paper)
+    ctl = ValveController(paper, law='open_loop', phase='closed')
+    plant.reset('closed', current_upper=ctl.settings.hold_current)
+    m = paper.mechanics
+    for k in range(120):
+        plant.step(*ctl.step(measure(plant), True))
+        s = plant.signals()
+        armature = (s.force_lower - s.force_upper + s.spring_upper - s.stem
+                    + s.contact_upper - s.contact_lower)
+        valve = s.stem + s.spring_lower + s.friction + s.gas + s.contact_seat
+        assert armature == pytest.approx(m.m_a * s.a_a, rel=1e-9, abs=1e-6), k
+        assert valve == pytest.approx(m.m_v * s.a_v, rel=1e-9, abs=1e-6), k
