@@ -4,6 +4,7 @@ colcon does this through setup.cfg; a pip install into a venv puts console scrip
 ``bin/`` instead, which ros2run never searches. ``python -m emva_ros.install`` writes a
 launcher per console script into ``<sys.prefix>/lib/emva_ros/`` (same interpreter, same
 entry point). The names come from the installed package metadata (setup.py's list).
+It also compiles the plant's dynamics once, so that no node pays numba's compile time.
 """
 from __future__ import annotations
 
@@ -43,6 +44,17 @@ def install(prefix: Path = Path(sys.prefix)) -> list[Path]:
     return written
 
 
+def compile_dynamics() -> None:
+    """Step a plant once: numba compiles ``core.dynamics`` into its cache."""
+    from emva_ros.core.params import load_plant_params
+    from emva_ros.core.plant import Plant
+    plant = Plant(load_plant_params('paper.yaml'))
+    plant.reset('closed', current_upper=9.0)
+    plant.step(0.0, 0.0)
+    plant.signals()
+
+
 if __name__ == '__main__':
     for p in install():
         print(p)
+    compile_dynamics()

@@ -9,13 +9,15 @@ Two models of the seed paper, chosen by name (``Magnet.model``):
 
 ``g`` is the air gap [m] (0 at the pole face), ``i`` the magnetizing current [A] (coil
 current plus the permanent-magnet bias), flux linkage in Wb. Forces are attraction
-magnitudes [N] toward the pole. Scalars use ``math`` (the plant's hot path).
+magnitudes [N] toward the pole. The flux-to-(current, force) inversion the plant integrates
+with lives, compiled, in ``dynamics.current_and_force``; ``current_and_force`` here is it.
 """
 from __future__ import annotations
 
 import math
 from typing import Protocol
 
+from emva_ros.core import dynamics
 from emva_ros.core.params import Magnet
 
 MU_0 = 4e-7 * math.pi  # H/m, Table 1
@@ -36,6 +38,16 @@ class MagnetModel(Protocol):
 class _Common:
     """Quantities defined the same way for every model, eqs (9)-(10)."""
 
+    def __init__(self, p: Magnet) -> None:
+        self.constants = dynamics.magnet_constants(p)
+
+    def current_and_force(self, flux: float, gap: float) -> tuple[float, float]:
+        """(current [A], force [N]) at flux linkage ``flux``: the plant's hot path."""
+        return dynamics.current_and_force(self.constants, flux, gap)
+
+    def current(self, flux: float, gap: float) -> float:
+        return self.current_and_force(flux, gap)[0]
+
     def inductance(self, current: float, gap: float) -> float:
         """Secant inductance lambda / i [H], eq (10)."""
         if current == 0.0:
@@ -51,6 +63,7 @@ class InverseSquareMagnet(_Common):
     """Unsaturated magnet, eq (4), with an optional leakage inductance, eq (7)."""
 
     def __init__(self, p: Magnet) -> None:
+        super().__init__(p)
         self.k_ka, self.k_kb, self.l_leak = p.k_ka, p.k_kb, p.leakage_inductance
 
     def _l(self, gap: float) -> float:
@@ -59,21 +72,12 @@ class InverseSquareMagnet(_Common):
     def flux(self, current: float, gap: float) -> float:
         return self._l(gap) * current
 
-    def current(self, flux: float, gap: float) -> float:
-        return self.current_and_force(flux, gap)[0]
-
     def force(self, current: float, gap: float) -> float:
         d = self.k_kb + gap
         return self.k_ka * current * current / (d * d)  # eq (4)
 
     def current_for_force(self, force: float, gap: float) -> float:
         return (self.k_kb + gap) * math.sqrt(max(force, 0.0) / self.k_ka)
-
-    def current_and_force(self, flux: float, gap: float) -> tuple[float, float]:
-        """(current, force) at flux linkage ``flux``: the plant's hot path."""
-        d = self.k_kb + gap
-        i = flux / (self.l_leak + 2.0 * self.k_ka / d)
-        return i, self.k_ka * i * i / (d * d)  # eq (4)
 
     def co_energy(self, current: float, gap: float) -> float:
         return 0.5 * self._l(gap) * current * current
@@ -85,9 +89,8 @@ class InverseSquareMagnet(_Common):
 class SaturatingMagnet(_Common):
     """Saturating flux linkage, eq (8), force from the co-energy, eq (11)."""
 
-    _EDGE = 1.0 - 1e-12
-
     def __init__(self, p: Magnet) -> None:
+        super().__init__(p)
         self.lambda_s, self.c1, self.c2, self.c3 = p.lambda_s, p.c1, p.c2, p.c3
 
     def _f(self, gap: float) -> tuple[float, float]:
@@ -99,28 +102,11 @@ class SaturatingMagnet(_Common):
         f, _ = self._f(gap)
         return math.copysign(self.lambda_s * -math.expm1(-abs(current) * f), current)
 
-    def current(self, flux: float, gap: float) -> float:
-        return self.current_and_force(flux, gap)[0]
-
     def force(self, current: float, gap: float) -> float:
         f, df = self._f(gap)
         u = abs(current) * f
         # eq (11): lambda_s f'/f^2 [1 - (1 + i f) e^(-i f)]; the paper prints (1 + i(x))
         return self.lambda_s * df / (f * f) * (-math.expm1(-u) - u * math.exp(-u))
-
-    def current_and_force(self, flux: float, gap: float) -> tuple[float, float]:
-        """(current, force) at flux linkage ``flux`` (eqs 8, 11): the plant's hot path."""
-        d = self.c2 + gap
-        df = 2.0 * self.c1 / (d * d)
-        f = 2.0 * self.c1 / d + self.c3
-        ratio = abs(flux) / self.lambda_s
-        if ratio > self._EDGE:
-            ratio = self._EDGE
-        u = -math.log1p(-ratio)  # i f
-        i = u / f
-        # eq (11) with e^(-u) = 1 - ratio
-        force = self.lambda_s * df / (f * f) * (ratio - u * (1.0 - ratio))
-        return (i if flux >= 0.0 else -i), force
 
     def current_for_force(self, force: float, gap: float) -> float:
         """Invert eq (11) by Newton on u = i f; saturates at the largest force."""

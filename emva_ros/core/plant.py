@@ -24,17 +24,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 from scipy.optimize import fsolve
 
+from emva_ros.core import dynamics
+from emva_ros.core.dynamics import N_STATES
 from emva_ros.core.faults import Faults
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
 
-XA, XV, VA, VV, LU, LL, QU, QL, WU, WL = range(10)
-N_STATES = 10
+XA, XV, VA, VV, LU, LL, QU, QL, WU, WL = range(N_STATES)
 SURFACES = ('upper_pole', 'lower_pole', 'seat', 'stem')
 
 
@@ -47,9 +48,10 @@ class Impact:
     speed: float
 
 
-@dataclass(frozen=True)
-class Signals:
-    """Everything observable at one instant (SI units)."""
+class Signals(NamedTuple):
+    """Everything observable at one instant (SI units): positions [m], speeds [m/s],
+    accelerations [m/s^2], currents [A], flux linkages [Wb], forces [N] (downward
+    positive; magnet forces are attraction magnitudes)."""
 
     x_a: float
     x_v: float
@@ -86,10 +88,14 @@ class Plant:
         self.magnet = make_magnet(params.magnet)
         self.supply = params.coil.supply_voltage
         self._half, self._seat = 0.5 * params.stroke, params.seat_position
-        self._d0 = params.stem_precompression
+        self._d0, self._face_area = params.stem_precompression, params.face_area
         self.rhs = make_rhs(params)
+        self._c = dynamics.plant_constants(params)
+        self._mc = dynamics.magnet_constants(params.magnet)
+        n = params.solver.substeps
+        self._ys, self._a0 = np.zeros((n + 1, N_STATES)), np.zeros((n, N_STATES))
         self.t = 0.0
-        self.y = [0.0] * N_STATES
+        self.y = np.zeros(N_STATES)
         self.energy = [0.0, 0.0]  # electrical energy into each coil [J], sum of V dq
         self.applied = (0.0, 0.0)
         self.faults = Faults()
@@ -112,7 +118,7 @@ class Plant:
         self.t, self.energy, self.applied = t0, [0.0, 0.0], (0.0, 0.0)
         self.y = self.equilibrium(xa, xv, lu, ll)
 
-    def equilibrium(self, xa: float, xv: float, lu: float, ll: float) -> list[float]:
+    def equilibrium(self, xa: float, xv: float, lu: float, ll: float) -> np.ndarray:
         """Positions where the accelerations vanish for fixed fluxes, from a guess."""
         def accel(x: np.ndarray) -> list[float]:
             d = self.rhs([x[0], x[1], 0.0, 0.0, lu, ll, 0, 0, 0, 0], 0.0, 0.0, self._load())
@@ -120,7 +126,7 @@ class Plant:
         sol, info, ok, msg = fsolve(accel, [xa, xv], xtol=1e-12, full_output=True)
         if max(abs(a) for a in info['fvec']) > 1e-3:  # m/s^2: not an equilibrium
             raise RuntimeError(f'no static equilibrium near {xa, xv}: {msg}')
-        return [float(sol[0]), float(sol[1]), 0.0, 0.0, lu, ll, 0.0, 0.0, 0.0, 0.0]
+        return np.array([sol[0], sol[1], 0.0, 0.0, lu, ll, 0.0, 0.0, 0.0, 0.0])
 
     def _load(self, cylinder_pressure: float | None = None) -> float:
         """Gas (eq 18) plus disturbance force on the valve [N], downward positive.
@@ -129,14 +135,14 @@ class Plant:
         as the valve opens (flow equalises it): weight exp(-lift / gas_lift_scale), taken
         at the start of the period.
         """
-        lo, f = self.params.loads, self.faults
+        lo, f, y = self.params.loads, self.faults, self.y
         p_cyl = lo.port_pressure if cylinder_pressure is None else cylinder_pressure
         if self.t < f.gas_spike_until:
             p_cyl += f.gas_spike
-        lift = max(self.y[XV] - self.params.seat_position, 0.0)
+        lift = max(y[XV] - self._seat, 0.0)
         weight = math.exp(-lift / lo.gas_lift_scale)
-        return (-self.params.face_area * (p_cyl - lo.port_pressure) * weight
-                + lo.disturbance_force - f.added_friction * self.y[VV])
+        return (-self._face_area * (p_cyl - lo.port_pressure) * weight
+                + lo.disturbance_force - f.added_friction * y[VV])
 
     # -- simulation ---------------------------------------------------------------------
     def step(self, v_upper: float, v_lower: float,
@@ -150,17 +156,17 @@ class Plant:
             self._open_circuit(f.open_coil)
             vu, vl = (0.0, vl) if f.open_coil == 'upper' else (vu, 0.0)
         load = self._load(cylinder_pressure)
-        n = self.params.solver.substeps
-        h = self.period / n
-        y, t, impacts = self.y, self.t, []
-        q0 = (y[QU], y[QL])
-        for k in range(n):
-            y, found = rk4_step(self.rhs, y, vu, vl, load, h, t + k * h, self._contacts)
-            if found:
-                impacts.extend(found)
-        self.y, self.t = y, t + self.period
-        self.energy[0] += vu * (y[QU] - q0[0])
-        self.energy[1] += vl * (y[QL] - q0[1])
+        ys, a0, y = self._ys, self._a0, self.y
+        ys[0] = y
+        h = self.period / len(a0)
+        crossed = dynamics.advance(ys, a0, vu, vl, load, h, self._c, self._mc)
+        impacts = []
+        if crossed:
+            for k in range(len(a0)):
+                impacts.extend(self._contacts(ys[k], ys[k + 1], a0[k], self.t + k * h, h))
+        self.energy[0] += vu * (ys[-1, QU] - y[QU])
+        self.energy[1] += vl * (ys[-1, QL] - y[QL])
+        self.y, self.t = ys[-1].copy(), self.t + self.period
         self.applied = (vu, vl)
         return impacts
 
@@ -168,19 +174,14 @@ class Plant:
         """An open coil carries no current: its flux is that of zero coil current."""
         k, gap = (LU, self.y[XA] + self._half) if coil == 'upper' else \
             (LL, self._half - self.y[XA])
-        self.y = list(self.y)
         self.y[k] = self.magnet.flux(self.params.magnet.pm_bias_current, max(gap, 0.0))
 
     def _contacts(self, y0: Sequence[float], y1: Sequence[float], a0: Sequence[float],
                   t0: float, h: float) -> list[Impact]:
-        """Impacts whose onset lies in [t0, t0 + h]; speed from the pre-contact motion."""
+        """Impacts whose onset lies in [t0, t0 + h]; speed from the pre-contact motion.
+
+        Only called for substeps where ``dynamics.advance`` saw a contact close."""
         half, seat, d0 = self._half, self._seat, self._d0
-        # fast path: no surface was crossed in this substep
-        if (y1[XA] + half > 0.0 or y0[XA] + half <= 0.0) and \
-                (y1[XA] - half < 0.0 or y0[XA] - half >= 0.0) and \
-                (y1[XV] > seat or y0[XV] <= seat) and \
-                (y1[XA] - y1[XV] + d0 <= 0.0 or y0[XA] - y0[XV] + d0 > 0.0):
-            return []
         found = []
         checks = (('upper_pole', -(y0[XA] + half), -(y1[XA] + half), -y0[VA], -a0[VA]),
                   ('lower_pole', y0[XA] - half, y1[XA] - half, y0[VA], a0[VA]),
@@ -196,10 +197,11 @@ class Plant:
     # -- observation --------------------------------------------------------------------
     def signals(self, y: Sequence[float] | None = None,
                 cylinder_pressure: float | None = None) -> Signals:
-        """All forces, currents and gaps at state ``y`` (default: now)."""
-        return make_signals(self.params, self.magnet, self.rhs,
-                            self.y if y is None else y, self.applied,
-                            self._load(cylinder_pressure))
+        """All forces, currents and gaps at state ``y`` (default: now): ``dynamics.forces``,
+        the laws the integrator uses."""
+        y = self.y if y is None else np.asarray(y, dtype=float)
+        return Signals._make(dynamics.observe(y, self._load(cylinder_pressure), self._c,
+                                              self._mc))
 
     def mechanical_energy(self, y: Sequence[float] | None = None) -> float:
         """Kinetic plus spring (and stem, contact) potential energy [J]."""
@@ -207,9 +209,8 @@ class Plant:
 
     def coil_currents(self) -> tuple[float, float]:
         """Coil currents [A] (magnetizing current less the permanent-magnet bias)."""
-        half, ipm, y = 0.5 * self.params.stroke, self.params.magnet.pm_bias_current, self.y
-        return (self.magnet.current(y[LU], max(y[XA] + half, 0.0)) - ipm,
-                self.magnet.current(y[LL], max(half - y[XA], 0.0)) - ipm)
+        f = dynamics.forces(self.y, self._c, self._mc)
+        return f[0], f[1]
 
 
 def _first_root(d: float, v: float, a: float, h: float) -> float:
@@ -224,100 +225,20 @@ def _first_root(d: float, v: float, a: float, h: float) -> float:
     return min(roots) if roots else h
 
 
-Rhs = Callable[[Sequence[float], float, float, float], Sequence[float]]
-
-
-def _axpy(y: Sequence[float], a: float, k: Sequence[float]) -> tuple[float, ...]:
-    """y + a k for the six dynamic states (unrolled: the hot path). The other four
-    (charges, copper losses) are quadratures the right-hand side never reads."""
-    return (y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3],
-            y[4] + a * k[4], y[5] + a * k[5])
-
-
-def rk4_step(rhs: Rhs, y: Sequence[float], vu: float, vl: float, load: float, h: float,
-             t: float, contacts: Callable[..., list[Impact]] | None = None
-             ) -> tuple[list[float], list[Impact]]:
-    """One classic RK4 step of ``rhs``; flux kept >= 0 on a half-bridge."""
-    k1 = rhs(y, vu, vl, load)
-    k2 = rhs(_axpy(y, 0.5 * h, k1), vu, vl, load)
-    k3 = rhs(_axpy(y, 0.5 * h, k2), vu, vl, load)
-    k4 = rhs(_axpy(y, h, k3), vu, vl, load)
-    c = h / 6.0
-    y1 = [y[i] + c * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(N_STATES)]
-    if rhs.half_bridge:  # type: ignore[attr-defined]
-        y1[LU], y1[LL] = max(y1[LU], 0.0), max(y1[LL], 0.0)
-    return y1, (contacts(y, y1, k1, t, h) if contacts else [])
+Rhs = Callable[[Sequence[float], float, float, float], np.ndarray]
 
 
 def make_rhs(p: PlantParams) -> Rhs:
-    """The right-hand side dy/dt = f(y; V_u, V_l, load) as a closure over constants."""
-    m, c = p.mechanics, p.contact
-    mag = make_magnet(p.magnet)
-    cur_force = mag.current_and_force
-    half, seat, d0 = 0.5 * p.stroke, p.seat_position, p.stem_precompression
-    f0, ku, kl, km, cm = m.preload_force, m.k_u, m.k_l, m.k_m, m.c_m
-    cv = m.c_l + p.friction_coefficient
-    inv_ma, inv_mv = 1.0 / m.m_a, 1.0 / m.m_v
-    kc, alpha = c.stiffness, c.damping_alpha
-    r, ipm = p.coil.resistance, p.magnet.pm_bias_current
-    half_bridge = not p.coil.bidirectional
+    """dy/dt = f(y; V_u, V_l, load) as a Python callable (for solve_ivp and fsolve);
+    the compiled ``dynamics.rhs`` that the plant's RK4 integrates."""
+    c, mc = dynamics.plant_constants(p), dynamics.magnet_constants(p.magnet)
 
-    def rhs(y: Sequence[float], vu: float, vl: float, load: float) -> list[float]:
-        xa, xv, va, vv, lu, ll = y[0], y[1], y[2], y[3], y[4], y[5]
-        gu, gl = xa + half, half - xa
-        gu_m, gl_m = (gu if gu > 0.0 else 0.0), (gl if gl > 0.0 else 0.0)
-        mu, fu = cur_force(lu, gu_m)
-        ml, fl = cur_force(ll, gl_m)
-        iu, il = mu - ipm, ml - ipm
-        comp = xa - xv + d0
-        stem = km * comp + cm * (va - vv) if comp > 0.0 else 0.0
-        if stem < 0.0:
-            stem = 0.0
-        fa = fl - fu + f0 - ku * xa - stem
-        if gu < 0.0:
-            fc = kc * -gu * (1.0 - alpha * va)
-            fa += fc if fc > 0.0 else 0.0
-        if gl < 0.0:
-            fc = kc * -gl * (1.0 + alpha * va)
-            fa -= fc if fc > 0.0 else 0.0
-        fv = stem - f0 - kl * xv - cv * vv + load
-        if xv < seat:
-            fc = kc * (seat - xv) * (1.0 - alpha * vv)
-            fv += fc if fc > 0.0 else 0.0
-        dlu, dll = vu - r * iu, vl - r * il
-        if half_bridge:
-            if lu <= 0.0 and dlu < 0.0:
-                dlu = 0.0
-            if ll <= 0.0 and dll < 0.0:
-                dll = 0.0
-        return (va, vv, fa * inv_ma, fv * inv_mv, dlu, dll, iu, il, r * iu * iu, r * il * il)
+    def rhs(y: Sequence[float], vu: float, vl: float, load: float) -> np.ndarray:
+        out = np.empty(N_STATES)
+        dynamics.rhs(np.asarray(y, dtype=float), vu, vl, load, c, mc, out)
+        return out
 
-    rhs.half_bridge = half_bridge  # type: ignore[attr-defined]
     return rhs
-
-
-def make_signals(p: PlantParams, mag, rhs: Rhs, y: Sequence[float],
-                 applied: tuple[float, float], load: float) -> Signals:
-    """Decompose state ``y`` into named forces and currents (same laws as ``make_rhs``)."""
-    m, c = p.mechanics, p.contact
-    half, seat, d0, ipm = 0.5 * p.stroke, p.seat_position, p.stem_precompression, \
-        p.magnet.pm_bias_current
-    xa, xv, va, vv, lu, ll = y[:6]
-    gu, gl = xa + half, half - xa
-    mu, ml = mag.current(lu, max(gu, 0.0)), mag.current(ll, max(gl, 0.0))
-    comp = xa - xv + d0
-    stem = max(m.k_m * comp + m.c_m * (va - vv), 0.0) if comp > 0 else 0.0
-    hc = lambda pen, rate: max(c.stiffness * pen * (1.0 + c.damping_alpha * rate), 0.0) \
-        if pen > 0 else 0.0  # noqa: E731
-    d = rhs(y, *applied, load)
-    return Signals(
-        x_a=xa, x_v=xv, v_a=va, v_v=vv, a_a=d[VA], a_v=d[VV], lift=xv - seat,
-        gap_upper=gu, gap_lower=gl, current_upper=mu - ipm, current_lower=ml - ipm,
-        flux_upper=lu, flux_lower=ll,
-        force_upper=mag.force(mu, max(gu, 0.0)), force_lower=mag.force(ml, max(gl, 0.0)),
-        spring_upper=m.preload_force - m.k_u * xa, spring_lower=-(m.preload_force + m.k_l * xv),
-        stem=stem, friction=-(m.c_l + p.friction_coefficient) * vv, gas=load,
-        contact_upper=hc(-gu, -va), contact_lower=hc(-gl, va), contact_seat=hc(seat - xv, -vv))
 
 
 def mechanical_energy(p: PlantParams, y: Sequence[float]) -> float:
