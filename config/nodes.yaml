@@ -3,7 +3,7 @@
 # All values SI; every parameter is described (with its range) in msg_docs/parameters.md.
 plant:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false      # the plant is the clock: it publishes /clock, never reads it
     config: paper.yaml
     control_period: 0.0001   # s (10 kHz)
     real_time_factor: 0.0    # 0: as fast as possible (lockstep)

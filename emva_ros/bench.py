@@ -116,8 +116,8 @@ class Bench:
         params['reference']['rpm'] = settings['rpm']
         params['controller']['controller_type'] = settings['controller']
         params['logger'].update(output_dir=str(run_dir), bag_name='bag')
-        for p in params.values():
-            p.setdefault('use_sim_time', True)
+        for name, p in params.items():  # the plant publishes /clock; the others follow it
+            p.setdefault('use_sim_time', name != 'plant')
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         kinds = {'logger': LoggerNode, 'plant': PlantNode, 'reference': ReferenceNode,

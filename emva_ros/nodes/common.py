@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 from collections import Counter
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -147,6 +148,44 @@ def set_stamp(stamp, ns: int) -> None:
 def seconds_to_ns(t: float) -> int:
     """Simulated seconds to integer nanoseconds (rounded, exact for the 100 us grid)."""
     return int(round(t * 1e9))
+
+
+class StampedInbox:
+    """The latest few messages of a loop topic keyed by header stamp [ns]: the reference
+    runs one period ahead, so a node may hold the inputs of t_k and t_k+1 at once."""
+
+    def __init__(self, depth: int = 4) -> None:
+        self.depth, self.items = depth, {}
+
+    def put(self, msg: Any) -> int:
+        ns = stamp_ns(msg.header.stamp)
+        self.items[ns] = msg
+        if len(self.items) > self.depth:
+            del self.items[min(self.items)]
+        return ns
+
+    def get(self, ns: int) -> Any:
+        return self.items.get(ns)
+
+
+class PublisherPresence:
+    """Whether ``topic`` has a publisher, asked of the ROS graph at most every ``period``
+    seconds of wall time (the graph query costs more than a control step's work)."""
+
+    def __init__(self, node: Node, topic: str, period: float = 0.1) -> None:
+        self.node, self.topic, self.period = node, topic, period
+        self.value, self.next = False, 0.0
+
+    def __call__(self) -> bool:
+        now = time.monotonic()
+        if now >= self.next:
+            self.value = self.node.count_publishers(self.topic) > 0
+            self.next = now + self.period
+        return self.value
+
+    def seen(self) -> None:
+        """A message arrived: a publisher exists (until the next graph query says not)."""
+        self.value = True
 
 
 def json_msg(payload: dict) -> String:

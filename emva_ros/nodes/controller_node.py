@@ -16,7 +16,8 @@ from std_msgs.msg import String
 from emva_ros import topics
 from emva_ros.core.controller import LAWS, ControllerSettings, Measurement, ValveController
 from emva_ros.core.params import load_plant_params
-from emva_ros.nodes.common import EVENT_QOS, LOOP_QOS, Param, ParamNode, json_msg, run, stamp_ns
+from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, PublisherPresence,
+                                   StampedInbox, json_msg, run, stamp_ns)
 
 _D = ControllerSettings()
 # parameter name -> ControllerSettings field
@@ -65,7 +66,8 @@ class ControllerNode(ParamNode):
         self.ctl = ValveController(params, settings, self.value('controller_type'),
                                    self.value('control_period'))
         self.state: JointState | None = None
-        self.reference: JointState | None = None
+        self.references = StampedInbox()
+        self.has_reference = PublisherPresence(self, topics.REFERENCE)
         self.answered: int | None = None
         self.cmd = JointState(name=list(topics.COMMAND_NAMES))
         self.pub = self.publisher(JointState, topics.COMMAND, LOOP_QOS)
@@ -92,28 +94,31 @@ class ControllerNode(ParamNode):
 
     # -- loop ---------------------------------------------------------------------------
     def on_state(self, msg: JointState) -> None:
+        if stamp_ns(msg.header.stamp) == self.answered:
+            self.pub.publish(self.cmd)  # the plant re-sent t_k: answer again
+            return
         self.state = msg
         self.try_answer()
 
     def on_reference(self, msg: JointState) -> None:
-        self.reference = msg
-        self.try_answer()
+        self.has_reference.seen()
+        ns = self.references.put(msg)
+        if self.state is not None and ns == stamp_ns(self.state.header.stamp):
+            self.try_answer()
 
     def try_answer(self) -> None:
+        """Answer the state of t_k once its reference (when there is a reference) is in."""
         s = self.state
-        if s is None or len(s.position) < 4:
-            return
         ns = stamp_ns(s.header.stamp)
-        if self.count_publishers(topics.REFERENCE) > 0:
-            r = self.reference
-            if r is None or stamp_ns(r.header.stamp) != ns:
+        if ns == self.answered or len(s.position) < 4:
+            return
+        if self.has_reference():
+            r = self.references.get(ns)
+            if r is None:
                 return
             valve_open = r.position[3] > 0.5
         else:
             valve_open = self.value('manual_open')
-        if ns == self.answered:
-            self.pub.publish(self.cmd)  # the plant re-sent t_k: answer again
-            return
         m = Measurement(ns * 1e-9, s.position[0], s.position[1], s.velocity[0], s.velocity[1],
                         s.position[2], s.position[3], s.velocity[2], s.velocity[3])
         vu, vl = self.ctl.step(m, valve_open)

@@ -16,7 +16,8 @@ HEAD = """# Node parameters
 Generated from the nodes' parameter specs (`python -m emva_ros.nodes.docs`). A set
 outside the allowed values is refused with a reason naming the parameter; read-only
 ones can only be given at start-up (`--ros-args -p name:=value` or a params file).
-All nodes also take `use_sim_time` (true in the bench).
+All nodes also take `use_sim_time` (in the bench: true, but false for the plant, the
+clock's source).
 """
 
 

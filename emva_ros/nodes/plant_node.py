@@ -23,8 +23,9 @@ from emva_ros.core.events import EventDetector, Sample
 from emva_ros.core.faults import Faults, Sensor
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.plant import Plant
-from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, json_msg, run,
-                                   seconds_to_ns, set_stamp, stamp_ns, wall_timer)
+from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, PublisherPresence,
+                                   StampedInbox, json_msg, run, seconds_to_ns, set_stamp,
+                                   stamp_ns, wall_timer)
 
 
 class PlantNode(ParamNode):
@@ -75,7 +76,9 @@ class PlantNode(ParamNode):
         self.since_command = 0
         self.watchdog_tripped = False
         self.pending: dict[str, Any] = {}  # stamp-keyed inputs for the next step
-        self.reference: JointState | None = None
+        self.reference: JointState | None = None  # the one of the period being stepped
+        self.references = StampedInbox()
+        self.has_reference = PublisherPresence(self, topics.REFERENCE)
         self.last_volts = (0.0, 0.0)
         self.steps = 0
         self.paused = False  # the bench stops stepping to drain in-flight messages
@@ -175,20 +178,22 @@ class PlantNode(ParamNode):
         self.get_logger().warning(f'{kind}: {detail}', throttle_duration_sec=1.0)
 
     def on_reference(self, msg: JointState) -> None:
-        self.reference = msg
-        if self.value('lockstep') and stamp_ns(msg.header.stamp) == self.now_ns:
-            self.pending['reference'] = msg
+        if not self.value('lockstep'):
+            self.reference = msg
+            return
+        self.has_reference.seen()
+        if self.references.put(msg) == self.now_ns:
             self.try_step()
 
     def try_step(self) -> None:
-        if self.paused:
+        """Lockstep: step once the command of t_k (and its reference, if any) is in."""
+        if self.paused or 'command' not in self.pending:
             return
-        need_ref = self.count_publishers(topics.REFERENCE) > 0
-        if 'command' not in self.pending or (need_ref and 'reference' not in self.pending):
+        ref = self.references.get(self.now_ns)
+        if ref is None and self.has_reference():
             return
-        volts = self.pending.pop('command')
-        self.pending.pop('reference', None)
-        self.advance(volts)
+        self.reference = ref if ref is not None else self.reference
+        self.advance(self.pending.pop('command'))
 
     # -- stepping -----------------------------------------------------------------------
     def free_run(self) -> None:

@@ -1,7 +1,10 @@
 """reference: crank speed and angle, valve timing, lift profile and cylinder pressure.
 
-Publishes emva/reference once per plant period, stamped like the plant state it answers
-(lockstep), from ``core.reference.EngineReference``. Speed, timing and profile are live
+Publishes emva/reference once per plant period from ``core.reference.EngineReference``,
+one period ahead: the state of t_k triggers the reference of t_k+1 (the reference depends
+on time only), so it waits at the controller and the plant before their state arrives and
+the loop has two hops per period (plant -> controller -> plant), not three. The first
+state is answered for its own instant too. Speed, timing and profile are live
 parameters (``rpm`` with ``rpm_ramp``, ``open_deg``, ``close_deg``, ``profile``, ...).
 """
 from __future__ import annotations
@@ -15,7 +18,7 @@ from sensor_msgs.msg import JointState
 from emva_ros import topics
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.reference import PROFILES, EngineReference, EngineSettings
-from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, run, stamp_ns
+from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, run, set_stamp, stamp_ns
 
 _D = EngineSettings()
 LIVE = (
@@ -38,7 +41,7 @@ LIVE = (
 
 
 class ReferenceNode(ParamNode):
-    """Answers each plant state with the engine reference at the same instant."""
+    """Answers the plant state of t_k with the engine reference of t_k+1 (see above)."""
 
     PARAMS = (Param('config', 'paper.yaml', 'plant parameter file (for the lift)',
                     read_only=True),
@@ -53,8 +56,9 @@ class ReferenceNode(ParamNode):
                                                 if p.name in names})
         self.engine: EngineReference | None = None
         self.settings = settings
-        self.last_ns: int | None = None
-        self.msg = JointState(name=list(topics.REFERENCE_NAMES))
+        self.last_ns: int | None = None  # stamp of the newest reference sent
+        self.state_ns: int | None = None  # stamp of the newest state answered
+        self.outbox: dict[int, JointState] = {}  # the last two references, by stamp
         self.pub = self.publisher(JointState, topics.REFERENCE, LOOP_QOS)
         self.create_subscription(JointState, topics.STATE, self.on_state, LOOP_QOS)
 
@@ -73,20 +77,30 @@ class ReferenceNode(ParamNode):
         if self.engine is None:
             self.engine = EngineReference(self.settings, self.value('start_crank_deg'),
                                           ns * 1e-9)
-            sample = self.engine.sample()
-        elif ns > self.last_ns:
-            sample = self.engine.step((ns - self.last_ns) * 1e-9)
-        elif ns == self.last_ns:
-            self.pub.publish(self.msg)  # the plant re-sent t_k: answer again
+            self.send(ns, self.engine.sample())
+        elif ns == self.state_ns:  # the plant re-sent t_k: send t_k and t_k+1 again
+            for msg in sorted(self.outbox.values(), key=lambda m: stamp_ns(m.header.stamp)):
+                self.pub.publish(msg)
             return
-        else:
-            return
-        self.last_ns = ns
-        m = self.msg
-        m.header.stamp = state.header.stamp
+        elif ns > self.last_ns:  # no look-ahead for t_k yet (first periods, a gap)
+            self.send(ns, self.engine.step((ns - self.last_ns) * 1e-9))
+        elif ns < self.last_ns:
+            return  # older than what was sent: nothing to do
+        if self.state_ns is not None and ns > self.state_ns:
+            ahead = ns + (ns - self.state_ns)  # one plant period on
+            self.send(ahead, self.engine.step((ahead - self.last_ns) * 1e-9))
+        self.state_ns = ns
+
+    def send(self, ns: int, sample) -> None:
+        """Publish the reference of instant ``ns`` (keeps the last two for re-sends)."""
+        m = self.outbox.pop(min(self.outbox), None) if len(self.outbox) >= 2 else None
+        m = m or JointState(name=list(topics.REFERENCE_NAMES))
+        set_stamp(m.header.stamp, ns)
         m.position = [math.radians(sample.crank_deg), sample.lift, sample.cylinder_pressure,
                       1.0 if sample.valve_open else 0.0, float(sample.cycle)]
         m.velocity = [sample.rpm * math.pi / 30.0, sample.lift_rate, 0.0, 0.0, 0.0]
+        self.outbox[ns] = m
+        self.last_ns = ns
         self.pub.publish(m)
 
 
