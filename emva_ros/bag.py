@@ -5,25 +5,23 @@ more ``<name>_<n>.mcap`` files. MCAP: profile ``ros2``, schemas ``ros2msg`` (the
 definitions rosbag2 stores), messages ``cdr`` as received (no re-serialization), channel
 metadata ``offered_qos_profiles``. Times are nanoseconds (the bench: simulated time).
 
-Crash safety: ``flush()`` finishes the open chunk, appends a provisional trailer (DataEnd,
-a Footer without summary, the magic) and flushes the file, so the file on disk is a
-complete MCAP up to the last flush; the next write first truncates the trailer away.
-After SIGKILL the ``.mcap`` is readable by rosbags and by the mcap readers up to the last
-flush: the worst-case loss is one flush interval. ``metadata.yaml`` is written on
+The MCAP records are written by ``mcap_file.McapFile``. Crash safety: ``flush()`` ends
+the open chunk and leaves a provisional trailer, so after SIGKILL the ``.mcap`` is
+readable by rosbags and by the mcap readers up to the last flush: the worst-case loss is
+one flush interval. ``metadata.yaml`` is written on
 ``close()`` and at every file split.
 """
 from __future__ import annotations
 
 import os
 import re
-import struct
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
 
 import yaml
-from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_typestore
+
+from emva_ros.mcap_file import McapFile
 
 _TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 _NAME = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,127}$')
@@ -36,47 +34,6 @@ RELIABLE_QOS = (
     '  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n'
     '  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n'
     '  avoid_ros_namespace_conventions: false')
-
-
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-# DataEnd (opcode 0x0F, crc 0) + Footer (opcode 0x02, no summary) + magic
-TRAILER = (struct.pack('<BQI', 0x0F, 4, 0) + struct.pack('<BQQQI', 0x02, 20, 0, 0, 0)
-           + MCAP_MAGIC)
-
-
-class TrailerStream:
-    """A file that can carry a provisional MCAP trailer after its logical end.
-
-    The mcap Writer sees only the logical stream (``tell`` excludes the trailer);
-    ``seal()`` writes the trailer after it and flushes; the next ``write`` removes it.
-    """
-
-    def __init__(self, raw: BinaryIO) -> None:
-        self.raw, self.end, self.sealed = raw, 0, False
-
-    def write(self, data: bytes) -> int:
-        if self.sealed:
-            self.raw.seek(self.end)
-            self.raw.truncate()
-            self.sealed = False
-        n = self.raw.write(data)
-        self.end += len(data)
-        return n
-
-    def tell(self) -> int:
-        return self.end
-
-    def seal(self) -> None:
-        if not self.sealed:
-            self.raw.write(TRAILER)
-            self.sealed = True
-        self.raw.flush()
-
-    def flush(self) -> None:
-        self.raw.flush()
-
-    def close(self) -> None:
-        self.raw.close()
 
 
 class BagError(RuntimeError):
@@ -115,12 +72,7 @@ class _Topic:
 @dataclass
 class _File:
     path: Path
-    stream: TrailerStream
-    writer: Writer
-    start: int | None = None
-    end: int = 0
-    count: int = 0
-    size: int = 0  # bytes of message data written (the chunk buffer included)
+    writer: McapFile
 
 
 class BagWriter:
@@ -130,8 +82,7 @@ class BagWriter:
                  chunk_size: int = 1 << 20, compression: str = 'none') -> None:
         self.path = Path(path)
         self.max_file_size, self.chunk_size = max_file_size, chunk_size
-        self.compression = {'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD,
-                            'lz4': CompressionType.LZ4}[compression]
+        self.compression = compression
         try:
             self.path.mkdir(parents=True, exist_ok=False)
         except FileExistsError:
@@ -147,32 +98,31 @@ class BagWriter:
     def _open_file(self) -> None:
         path = self.path / f'{self.path.name}_{len(self.files)}.mcap'
         try:
-            stream = TrailerStream(open(path, 'w+b'))  # noqa: SIM115 - closed in _close_file
+            raw = open(path, 'w+b')  # noqa: SIM115 - closed by McapFile.finish
         except OSError as exc:
             raise BagError(f'cannot write {path}: {exc.strerror or exc}') from None
-        writer = Writer(stream, chunk_size=self.chunk_size, compression=self.compression)
-        writer.start(profile='ros2', library='emva_ros')
-        self.file = _File(path, stream, writer)
+        writer = McapFile(raw, 'ros2', 'emva_ros', self.chunk_size, self.compression)
+        self.file = _File(path, writer)
         for topic in self.topics.values():
             self._register(topic)
 
     def _register(self, topic: _Topic) -> None:
         text, _ = message_definition(topic.msgtype)
         w = self.file.writer
-        topic.schema_id = w.register_schema(topic.msgtype, 'ros2msg', text.encode())
-        topic.channel_id = w.register_channel(
+        topic.schema_id = w.add_schema(topic.msgtype, 'ros2msg', text.encode())
+        topic.channel_id = w.add_channel(
             topic.name, 'cdr', topic.schema_id,
-            metadata={'offered_qos_profiles': topic.qos, 'topic_type_hash': topic.digest})
+            {'offered_qos_profiles': topic.qos, 'topic_type_hash': topic.digest})
 
     def _close_file(self) -> None:
         f = self.file
-        f.writer.finish()
-        f.stream.close()
-        start = f.start or 0
+        w = f.writer
+        w.finish()
+        start = w.t0 if w.message_count else 0
         self.files.append({'path': f.path.name,
                            'starting_time': {'nanoseconds_since_epoch': start},
-                           'duration': {'nanoseconds': max(f.end - start, 0)},
-                           'message_count': f.count})
+                           'duration': {'nanoseconds': max(w.t1 - start, 0)},
+                           'message_count': w.message_count})
         self.file = None
 
     # -- writing ------------------------------------------------------------------------
@@ -188,22 +138,16 @@ class BagWriter:
     def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
         """Append one serialized (CDR) message received at ``log_time_ns``."""
         t = self.topics[topic]
-        f = self.file
-        f.writer.add_message(t.channel_id, log_time=log_time_ns, data=data,
-                             publish_time=log_time_ns)
+        w = self.file.writer
+        w.add_message(t.channel_id, log_time_ns, data, log_time_ns)
         t.count += 1
-        f.count += 1
-        f.size += len(data)
-        f.start = log_time_ns if f.start is None else min(f.start, log_time_ns)
-        f.end = max(f.end, log_time_ns)
-        if self.max_file_size and f.size >= self.max_file_size:
+        if self.max_file_size and w.end + len(w.chunk) >= self.max_file_size:
             self.split()
 
     def flush(self) -> None:
         """Finish the open chunk and flush it to disk (what survives a SIGKILL)."""
         if self.file is not None:
             self.file.writer.flush()
-            self.file.stream.seal()
 
     def split(self) -> None:
         """Close the current file and continue in a new one; rewrite metadata.yaml."""
