@@ -19,7 +19,7 @@ from emva_ros.core import linear
 from emva_ros.core.controller import PAPER_LQR_GAIN, ControllerSettings, ValveController
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.plant import Plant
-from emva_ros.core.reference import EngineReference, EngineSettings
+from emva_ros.core.reference import EngineReference, EngineSettings, sealing_deg
 from emva_ros.core.simulation import Simulation
 
 PAPER_EIGS = np.array([-0.2372 + 3.4743j, -0.2372 - 3.4743j, -2.126 + 11.293j,
@@ -191,6 +191,23 @@ def rpm6000_section(p) -> list[str]:
               + ('**reproduced with a 300 deg valve event**, not with 220 deg; the paper '
                  'does not state its event length.' if misses[310.0] == 0 and misses[230.0]
                  else 'see the misses above.'), '']
+    for law in ('pid', 'lqr'):
+        ev = run_law(p, law, 6000.0, 4, close_deg=310.0)
+        worst_v = max((e['landing_velocity'] or math.inf) for e in ev)
+        worst_t = max((e['transition_time'] or math.inf) for e in ev)
+        ok = worst_v <= 0.23 and worst_t <= 3.6e-3 and not any(e['missed'] for e in ev)
+        lines.append(f'- {law}, 10-310 deg: worst landing {worst_v:.3g} m/s, longest 5-95 % '
+                     f'time {1e3 * worst_t:.3g} ms: '
+                     + ('**reproduced**.' if ok else '**not reproduced**.'))
+    seal = sealing_deg(EngineSettings(rpm=6000.0, close_deg=310.0))
+    lines += ['', f'At this timing the lift profile closes the valve at {seal:.0f} deg (the '
+              'valve itself seats about 3 ms after the command, near 420 deg), after firing '
+              'TDC (360 deg): a timing study, not a running engine. The cylinder model '
+              'compresses the charge only once the lift profile has closed the valve '
+              '(`reference.sealing_deg`), so here the closing meets no gas load. (Until '
+              'this was fixed the model sealed the cylinder at the closing command and '
+              'compressed it, up to combustion pressure, under a valve that was still '
+              'open; PID\'s closing then landed at 0.232 m/s.)', '']
     return lines
 
 

@@ -77,15 +77,9 @@ def test_flight_plan_lands_softly_on_the_model(paper):
         assert plan.duration <= ctl.settings.plan_max_time + 2e-4
 
 
-KNOWN_MISS = pytest.mark.xfail(strict=True, reason=(
-    'PID at 6000 rpm: the closing lands at 0.232 m/s (target 0.23). The flux plan is '
-    'made without the compression-stroke gas force, which at 6000 rpm acts during the '
-    'closing, and the paper gains give little feedback to reject it. See issue 2 notes.'))
-
-
 @pytest.mark.parametrize('law,rpm,close_deg', [
     ('pid', 3000, 230.0), ('lqr', 3000, 230.0), ('lqr', 6000, 310.0),
-    pytest.param('pid', 6000, 310.0, marks=KNOWN_MISS)])
+    ('pid', 6000, 310.0)])
 def test_closed_loop_lands_softly_every_cycle(paper, law, rpm, close_deg):
     """Issue 2: PID and LQR land at or below 0.23 m/s with 5-95 % transitions no
     longer than 3.6 ms, every cycle, at 3000 and 6000 rpm (6000 rpm with a 300 deg

@@ -129,20 +129,14 @@ class Plant:
         return np.array([sol[0], sol[1], 0.0, 0.0, lu, ll, 0.0, 0.0, 0.0, 0.0])
 
     def _load(self, cylinder_pressure: float | None = None) -> float:
-        """Gas (eq 18) plus disturbance force on the valve [N], downward positive.
-
-        The pressure difference of eq (18) acts in full on the seated valve and collapses
-        as the valve opens (flow equalises it): weight exp(-lift / gas_lift_scale), taken
-        at the start of the period.
-        """
+        """Gas (eq 18, at the start of the period) plus disturbance force on the valve [N],
+        downward positive."""
         lo, f, y = self.params.loads, self.faults, self.y
         p_cyl = lo.port_pressure if cylinder_pressure is None else cylinder_pressure
         if self.t < f.gas_spike_until:
             p_cyl += f.gas_spike
-        lift = max(y[XV] - self._seat, 0.0)
-        weight = math.exp(-lift / lo.gas_lift_scale)
-        return (-self._face_area * (p_cyl - lo.port_pressure) * weight
-                + lo.disturbance_force - f.added_friction * y[VV])
+        return (gas_force(self.params, p_cyl, y[XV] - self._seat) + lo.disturbance_force
+                - f.added_friction * y[VV])
 
     # -- simulation ---------------------------------------------------------------------
     def step(self, v_upper: float, v_lower: float,
@@ -211,6 +205,17 @@ class Plant:
         """Coil currents [A] (magnetizing current less the permanent-magnet bias)."""
         f = dynamics.forces(self.y, self._c, self._mc)
         return f[0], f[1]
+
+
+def gas_force(p: PlantParams, cylinder_pressure: float, lift: float) -> float:
+    """Gas force on the valve face [N], downward positive, at valve ``lift`` [m], eq (18).
+
+    The pressure difference acts in full on the seated valve and collapses as the valve
+    opens (flow equalises it): weight exp(-lift / gas_lift_scale).
+    """
+    lo = p.loads
+    weight = math.exp(-max(lift, 0.0) / lo.gas_lift_scale)
+    return -p.face_area * (cylinder_pressure - lo.port_pressure) * weight
 
 
 def _first_root(d: float, v: float, a: float, h: float) -> float:

@@ -142,20 +142,30 @@ def cylinder_volume_ratio(angle: float, cr: float, rod_ratio: float = 3.5) -> fl
     return 1.0 + 0.5 * (cr - 1.0) * piston
 
 
+def sealing_deg(s: EngineSettings) -> float:
+    """Crank angle [deg] at which the reference's lift profile has closed the valve: the
+    closing command plus, for the ``transition`` profile, its duration in crank degrees."""
+    closing = 6.0 * s.rpm * s.transition_time if s.profile == 'transition' else 0.0
+    return (s.close_deg + closing) % CYCLE_DEG
+
+
 def cylinder_pressure(angle: float, s: EngineSettings) -> float:
     """Cylinder pressure [Pa] seen by the intake valve face over the cycle.
 
-    Intake pressure while the intake valve is commanded open and until BDC; polytropic
-    compression (``polytropic_index``) from the later of BDC and intake closing; a firing
+    Intake pressure while the intake valve is open, that is from the opening command
+    until the lift profile has closed it (``sealing_deg``), and until BDC; polytropic
+    compression (``polytropic_index``) from the later of BDC and that sealing; a firing
     pulse near 370 deg lifting the peak to ``peak_pressure``; polytropic expansion; the
     exhaust stroke (540-720 deg) at ``exhaust_pressure``. Enough to load the valve face
-    (eq 18) realistically.
+    (eq 18) realistically. (The charge is compressed only once the valve is shut: an
+    open valve equalises the pressures.)
     """
     a = angle % CYCLE_DEG
     if a >= 540.0:
         return s.exhaust_pressure
-    start = max(180.0, s.close_deg % CYCLE_DEG) if s.close_deg % CYCLE_DEG < 540.0 else 180.0
-    if a < start or in_window(a, s.open_deg, s.close_deg):
+    seal = sealing_deg(s)
+    start = max(180.0, seal) if seal < 540.0 else 180.0
+    if a < start or in_window(a, s.open_deg, seal):
         return s.intake_pressure
     cr = s.compression_ratio
     ratio = cylinder_volume_ratio(start, cr) / cylinder_volume_ratio(a, cr)
