@@ -172,6 +172,45 @@ def transitions_section(p, cycles: int) -> list[str]:
     return lines
 
 
+def open_loop_calibration_section(p) -> list[str]:
+    """Could the uncalibrated magnet constants give the paper's open loop? A scan."""
+    lines = ['## Open loop against the magnet constants', '',
+             'K_ka and K_kb are not in the paper. For each pair (saturating model, c1 = '
+             'K_ka / lambda_s, c2 = K_kb), the softest open-loop catch over catch currents '
+             '14-60 A and catch delays 0-1 ms (3000 rpm, 2 cycles, no missed catch), worst '
+             'landing of the four:', '',
+             '| K_kb | K_ka | worst landing | its 5-95 % time | catch current |',
+             '|---|---|---|---|---|']
+    found = []
+    for kb, ka in ((2e-4, 1.5e-6), (2e-4, 6e-6), (4e-4, 3e-6), (7e-4, 6e-6), (1e-3, 3e-6)):
+        q = p.replace(magnet={'k_kb': kb, 'c2': kb, 'k_ka': ka,
+                              'c1': ka / p.magnet.lambda_s})
+        best = None
+        for cur in (14.0, 24.0, 32.0, 44.0, 60.0):
+            for delay in (0.0, 5e-4, 1e-3):
+                ev = run_law(q, 'open_loop', 3000.0, 2, catch_current=cur, catch_delay=delay,
+                             hold_current=14.0 if kb > 3e-4 else 9.0)
+                if len(ev) < 4 or any(e['missed'] for e in ev):
+                    continue
+                v = max(e['landing_velocity'] for e in ev)
+                t = max(e['transition_time'] for e in ev)
+                best = min(best or (math.inf,), (v, t, cur))
+        if best:
+            found.append(best)
+        lines.append(f'| {kb * 1e3:g} mm | {ka:g} N m^2/A^2 | '
+                     + (f'{best[0]:.2f} m/s | {best[1] * 1e3:.2f} ms | {best[2]:g} A |'
+                        if best else 'no catch | - | - |'))
+    both = [f for f in found if f[0] < 0.65 and f[1] < 3.8e-3]
+    lines += ['', 'Verdict: ' + ('a pair gives both a transition near 3.4 ms and a landing '
+                                  'near 0.5 m/s.' if both else
+                                  '**no pair gives both**: the softest catches are the '
+                                  'slow ones, and a flatter force curve (larger K_kb) lands '
+                                  'softer but slower still. The defaults (0.2 mm, 1.5e-6) '
+                                  'with the default 32 A catch keep the paper\'s '
+                                  'transition time (table above) and land harder.'), '']
+    return lines
+
+
 def rpm6000_section(p) -> list[str]:
     lines = ['## 6000 rpm (Fig 20)', '']
     misses, flights = {}, []
@@ -267,7 +306,8 @@ def main(argv: list[str] | None = None) -> int:
              'for a camless IC engine" beside the bench\'s figure, measured with the stated '
              'definitions, and a verdict.', '',
              *linear_section(p), *pid_rise_section(p), *transitions_section(p, args.cycles),
-             *rpm6000_section(p), *figures_section(), *errata_section()]
+             *open_loop_calibration_section(p), *rpm6000_section(p), *figures_section(),
+             *errata_section()]
     (out / 'reproduction.md').write_text('\n'.join(lines) + '\n')
     print(out / 'reproduction.md')
     return 0
