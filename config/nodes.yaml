@@ -10,6 +10,7 @@ plant:
     lockstep: true
     start_time: 1.0          # s of simulated time at the first period
     publish_forces: true
+    clock_period: 0.001      # s of simulated time between /clock messages (0: every period)
 reference:
   ros__parameters:
     use_sim_time: true

@@ -5,7 +5,7 @@ is used is in msg_docs/<topic>.md.
 """
 from __future__ import annotations
 
-CLOCK = '/clock'                          # rosgraph_msgs/msg/Clock, every control period
+CLOCK = '/clock'                          # rosgraph_msgs/msg/Clock, every clock_period
 STATE = 'emva/state'                      # sensor_msgs/msg/JointState, every period
 FORCES = 'emva/forces'                    # std_msgs/msg/Float64MultiArray, every period
 CONTACTS = 'emva/contacts'                # sensor_msgs/msg/JointState, on each impact

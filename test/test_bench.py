@@ -44,6 +44,24 @@ def test_closed_loop_five_cycles_and_the_bag_holds_every_message(tmp_path):
     assert {t: len(m) for t, m in bag.items()} == summary['published']
     assert len(bag['/emva/valve_events']) == 10
     assert summary['published']['/emva/state'] >= summary['control_steps']
+    clock_ticks = summary['sim_time_s'] / 1e-3  # clock_period 1 ms
+    assert abs(summary['published']['/clock'] - clock_ticks) <= 2
+
+
+def test_log_times_are_the_messages_simulated_times(tmp_path):
+    """Stamped messages are logged at their stamps; unstamped forces at the stamp of the
+    state published with them (the clock ticks only every millisecond)."""
+    summary = make_bench(tmp_path, 'run', cycles=1).run()
+    times: dict[str, list[int]] = {}
+    with AnyReader([Path(summary['bag'])]) as reader:
+        for conn, log_time, raw in reader.messages():
+            times.setdefault(conn.topic, []).append(log_time)
+            if conn.msgtype == 'sensor_msgs/msg/JointState':
+                stamp = reader.deserialize(raw, conn.msgtype).header.stamp
+                assert log_time == stamp.sec * 10**9 + stamp.nanosec
+    states = sorted(set(times['/emva/state']))
+    assert sorted(set(times['/emva/forces'])) == states
+    assert len(states) > 300 and max(b - a for a, b in zip(states, states[1:])) == 100_000
 
 
 def test_two_lockstep_runs_give_identical_state_sequences(tmp_path):

@@ -1,11 +1,15 @@
 """logger: records bench topics into a rosbag2 bag (MCAP storage) without deserializing.
 
 Subscribes to each topic with ``raw=True`` (the CDR bytes as received) and writes them with
-``emva_ros.bag.BagWriter``; log times are the node's ROS time (simulated time when
-``use_sim_time`` is true). ``recording`` starts and stops it live (each start opens a new
-bag); files split at ``max_file_size``; the open chunk is flushed every ``flush_interval``
-of wall time, so a SIGKILL loses at most that much. Ctrl-C / SIGTERM / shutdown close the
-bag (metadata.yaml written).
+``emva_ros.bag.BagWriter``. Log times: with ``use_sim_time`` (the bench), the simulated
+time of the message, that is its header stamp (or a Clock's value), and for messages
+without one the newest simulated time the logger knows (its clock, or the newest stamp it
+recorded): /clock ticks only every ``clock_period``, the stamps every control period.
+Without ``use_sim_time``: the node's (system) time, as rosbag2 records by default.
+``recording`` starts and stops it live (each start opens a new bag); files split at
+``max_file_size``; the open chunk is flushed every ``flush_interval`` of wall time, so a
+SIGKILL loses at most that much. Ctrl-C / SIGTERM / shutdown close the bag (metadata.yaml
+written).
 """
 from __future__ import annotations
 
@@ -16,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from emva_ros import topics
-from emva_ros.bag import BagError, BagWriter, bag_path
+from emva_ros.bag import BagError, BagWriter, bag_path, cdr_stamp_ns, leading_stamp
 from emva_ros.nodes.common import RECORD_QOS, Param, ParamNode, run, wall_timer
 
 DEFAULT_TOPICS = [topics.absolute(t) for t in topics.TYPES]
@@ -52,6 +56,7 @@ class LoggerNode(ParamNode):
         self.written_by_topic: Counter[str] = Counter()
         self.errors: list[str] = []
         self.recorded_topics: dict[str, str] = {}  # subscribed topic -> type
+        self.newest = 0  # newest simulated time recorded [ns] (use_sim_time)
         self._subs = []
         self._pending = list(self.value('topics'))
         wall_timer(self, self.value('flush_interval'), self.flush)
@@ -113,22 +118,30 @@ class LoggerNode(ParamNode):
             if msgtype is None:
                 continue
             sub = self.create_subscription(message_class(msgtype), name,
-                                           self._writer(name), RECORD_QOS, raw=True)
+                                           self._writer(name, msgtype), RECORD_QOS,
+                                           raw=True)
             self.recorded_topics[name] = msgtype
             self._subs.append(sub)
             self._pending.remove(name)
             if self.bag is not None:
                 self.bag.add_topic(name, msgtype)
 
-    def _writer(self, name: str):
+    def _writer(self, name: str, msgtype: str):
         clock = self.get_clock()
+        stamped = leading_stamp(msgtype) and self.get_parameter('use_sim_time').value
 
         def write(data: bytes) -> None:
             self.received += 1
             if self.bag is None:
                 return
+            if stamped:
+                t = cdr_stamp_ns(data)
+                if t > self.newest:
+                    self.newest = t
+            else:
+                t = max(clock.now().nanoseconds, self.newest)
             try:
-                self.bag.write(name, clock.now().nanoseconds, data)
+                self.bag.write(name, t, data)
                 self.written += 1
                 self.written_by_topic[name] += 1
             except (OSError, BagError) as exc:

@@ -45,6 +45,8 @@ class PlantNode(ParamNode):
               'upper-coil current of the initial closed pose', 'A', 0.0, 100.0,
               read_only=True),
         Param('publish_forces', True, 'publish emva/forces every period'),
+        Param('clock_period', 1e-3, 'simulated time between /clock messages (0: every '
+              'control period); the states carry every period\'s stamp', 's', 0.0, 1.0),
         Param('resend_period', 0.2, 'wall time after which a waiting plant re-sends its '
               'state (start-up, lost messages)', 's', 0.01, 10.0),
         Param('watchdog_periods', 50, 'free-running: periods without a command before both '
@@ -98,6 +100,7 @@ class PlantNode(ParamNode):
         self._wall0 = time.monotonic()
         self._sim0 = self.plant.t
         self._last_publish = time.monotonic()
+        self._next_clock_ns = 0
         self._state = JointState(name=list(topics.STATE_NAMES))
         self._forces = Float64MultiArray()
         self._forces.layout.dim = [MultiArrayDimension(label=','.join(topics.FORCE_LABELS),
@@ -250,11 +253,14 @@ class PlantNode(ParamNode):
             time.sleep(ahead)
 
     def publish(self) -> None:
-        """Publish /clock, the state and (optionally) the forces for the current t_k."""
+        """Publish /clock (when due), the state and (optionally) the forces of t_k."""
         ns = self.now_ns
-        clock = Clock()
-        set_stamp(clock.clock, ns)
-        self.pub_clock.publish(clock)
+        if ns >= self._next_clock_ns:  # the first period at or after each clock_period
+            clock = Clock()
+            set_stamp(clock.clock, ns)
+            self.pub_clock.publish(clock)
+            period = seconds_to_ns(self.value('clock_period'))
+            self._next_clock_ns = (ns // period + 1) * period if period > 0 else ns + 1
         s = self.plant.signals(cylinder_pressure=self._cylinder_pressure())
         msg = self._state
         set_stamp(msg.header.stamp, ns)
