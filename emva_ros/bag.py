@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import re
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,16 +47,10 @@ def message_definition(msgtype: str) -> tuple[str, str]:
 
 
 def leading_stamp(msgtype: str) -> bool:
-    """True if the type starts with a time (a std_msgs/Header, or a Time as in Clock): its
-    CDR then holds that time as int32 sec, uint32 nanosec at bytes 4-12."""
+    """True if the type starts with a time (a std_msgs/Header, or a Time as in Clock), which
+    ``nodes.common.cdr_stamp_ns`` reads from the serialized message."""
     first = _TYPESTORE.fielddefs[msgtype][1][0][1][1]
     return first in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time')
-
-
-def cdr_stamp_ns(data: bytes) -> int:
-    """The leading time of a little- or big-endian CDR message [ns] (see leading_stamp)."""
-    sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 def bag_path(output_dir: str | os.PathLike, name: str) -> Path:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 import sys
 import time
 from collections import Counter
@@ -100,7 +101,10 @@ class ParamNode(Node):
         self._specs = {p.name: p for p in self.PARAMS}
         for p in self.PARAMS:
             self.declare_parameter(p.name, p.default, p.descriptor())
+        # values read in the loop come from this cache, kept current after every set
+        self._values = {p.name: self.get_parameter(p.name).value for p in self.PARAMS}
         self.add_on_set_parameters_callback(self._on_set)
+        self.add_post_set_parameters_callback(self._after_set)
 
     def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> 'CountingPublisher':
         """A publisher that counts what it sends (``self.sent[absolute topic]``)."""
@@ -109,7 +113,12 @@ class ParamNode(Node):
 
     def value(self, name: str) -> Any:
         """Current value of a declared parameter."""
-        return self.get_parameter(name).value
+        return self._values[name]
+
+    def _after_set(self, params: list) -> None:
+        for prm in params:
+            if prm.name in self._values:
+                self._values[prm.name] = prm.value
 
     def _on_set(self, params: list) -> SetParametersResult:
         for prm in params:
@@ -133,6 +142,13 @@ class ParamNode(Node):
 def wall_timer(node: Node, period: float, callback: Callable[[], None]):
     """A timer on the steady (wall) clock, independent of use_sim_time."""
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+def cdr_stamp_ns(data: bytes) -> int:
+    """The time at the head of a serialized message [ns]: a std_msgs/Header's stamp or a
+    Clock's value (int32 sec, uint32 nanosec after the 4-byte CDR encapsulation)."""
+    sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nsec
 
 
 def stamp_ns(stamp) -> int:

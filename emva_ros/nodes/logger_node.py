@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from emva_ros import topics
-from emva_ros.bag import BagError, BagWriter, bag_path, cdr_stamp_ns, leading_stamp
-from emva_ros.nodes.common import RECORD_QOS, Param, ParamNode, run, wall_timer
+from emva_ros.bag import BagError, BagWriter, bag_path, leading_stamp
+from emva_ros.nodes.common import RECORD_QOS, Param, ParamNode, cdr_stamp_ns, run, wall_timer
 
 DEFAULT_TOPICS = [topics.absolute(t) for t in topics.TYPES]
 

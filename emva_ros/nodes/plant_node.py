@@ -22,7 +22,7 @@ from emva_ros.core.controller import ControllerSettings
 from emva_ros.core.events import EventDetector, Sample
 from emva_ros.core.faults import Faults, Sensor
 from emva_ros.core.params import load_plant_params
-from emva_ros.core.plant import Plant
+from emva_ros.core.plant import Plant, Signals
 from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, PublisherPresence,
                                    StampedInbox, json_msg, run, seconds_to_ns, set_stamp,
                                    stamp_ns, wall_timer)
@@ -219,17 +219,17 @@ class PlantNode(ParamNode):
             msg = JointState(name=[imp.surface], velocity=[imp.speed])
             set_stamp(msg.header.stamp, seconds_to_ns(imp.time))
             self.pub_contacts.publish(msg)
+        s = self.plant.signals(cylinder_pressure=self._cylinder_pressure())
         if ref is not None and len(ref.position) >= 5:
-            self.detect(ref, impacts)
+            self.detect(ref, impacts, s)
             if self.stop_cycle is not None and ref.position[4] >= self.stop_cycle:
                 self.paused = True
                 if not self.done.done():
                     self.done.set_result(self.plant.t)
         self.pace()
-        self.publish()
+        self.publish(s)
 
-    def detect(self, ref: JointState, impacts: list) -> None:
-        s = self.plant.signals()
+    def detect(self, ref: JointState, impacts: list, s: Signals) -> None:
         y = self.plant.y
         sample = Sample(self.plant.t, math.degrees(ref.position[0]),
                         ref.velocity[0] * 30.0 / math.pi,  # rad/s -> rpm
@@ -252,16 +252,18 @@ class PlantNode(ParamNode):
         if ahead > 1e-3:
             time.sleep(ahead)
 
-    def publish(self) -> None:
-        """Publish /clock (when due), the state and (optionally) the forces of t_k."""
+    def publish(self, s: Signals | None = None, resend: bool = False) -> None:
+        """Publish /clock (when due, or re-sending), the state and (optionally) the forces
+        of t_k."""
         ns = self.now_ns
-        if ns >= self._next_clock_ns:  # the first period at or after each clock_period
+        if ns >= self._next_clock_ns or resend:  # first period at or after each clock_period
             clock = Clock()
             set_stamp(clock.clock, ns)
             self.pub_clock.publish(clock)
             period = seconds_to_ns(self.value('clock_period'))
             self._next_clock_ns = (ns // period + 1) * period if period > 0 else ns + 1
-        s = self.plant.signals(cylinder_pressure=self._cylinder_pressure())
+        if s is None:
+            s = self.plant.signals(cylinder_pressure=self._cylinder_pressure())
         msg = self._state
         set_stamp(msg.header.stamp, ns)
         vu, vl = self.plant.applied
@@ -287,7 +289,7 @@ class PlantNode(ParamNode):
     def resend(self) -> None:
         """Lockstep: nothing arrived for a while (start-up, lost message): re-send t_k."""
         if not self.paused and time.monotonic() - self._last_publish >= self.value('resend_period'):
-            self.publish()
+            self.publish(resend=True)
 
     def close(self) -> None:
         """Close the valve-event record in progress (end of run)."""

@@ -18,7 +18,8 @@ from sensor_msgs.msg import JointState
 from emva_ros import topics
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.reference import PROFILES, EngineReference, EngineSettings
-from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, run, set_stamp, stamp_ns
+from emva_ros.nodes.common import (LOOP_QOS, Param, ParamNode, cdr_stamp_ns, run, set_stamp,
+                                   stamp_ns)
 
 _D = EngineSettings()
 LIVE = (
@@ -60,7 +61,10 @@ class ReferenceNode(ParamNode):
         self.state_ns: int | None = None  # stamp of the newest state answered
         self.outbox: dict[int, JointState] = {}  # the last two references, by stamp
         self.pub = self.publisher(JointState, topics.REFERENCE, LOOP_QOS)
-        self.create_subscription(JointState, topics.STATE, self.on_state, LOOP_QOS)
+        # only the state's stamp is needed: read it from the serialized message
+        self.create_subscription(JointState, topics.STATE,
+                                 lambda data: self.on_state(cdr_stamp_ns(data)), LOOP_QOS,
+                                 raw=True)
 
     def on_params(self, changes: dict[str, Any]) -> None:
         live = {k: v for k, v in changes.items() if k in {p.name for p in LIVE}}
@@ -72,8 +76,8 @@ class ReferenceNode(ParamNode):
         else:
             self.settings = replace(self.settings, **live)
 
-    def on_state(self, state: JointState) -> None:
-        ns = stamp_ns(state.header.stamp)
+    def on_state(self, ns: int) -> None:
+        """The plant published its state of t_k = ``ns``."""
         if self.engine is None:
             self.engine = EngineReference(self.settings, self.value('start_crank_deg'),
                                           ns * 1e-9)
