@@ -5,7 +5,7 @@
 1. ping-pong ceiling: JointState out, Float64 back between two nodes in one process, with
    the EventsExecutor (what the bench uses) and the SingleThreadedExecutor;
 2. the bench in one process: lockstep, 10 kHz, logging on: real-time factor and control
-   steps/s, as a fraction of (1);
+   steps/s (median of three runs), as a fraction of (1);
 3. the same nodes as separate processes (as separate ``ros2 run`` commands);
 4. the plant core alone: compute per control period beside ``solve_ivp`` (DOP853,
    rtol 1e-10) per period;
@@ -248,7 +248,10 @@ def run(quick: bool) -> dict:
            'date': time.strftime('%Y-%m-%d %H:%M')}
     res['ping_pong'] = {'events_round_trips_per_s': ping_pong('events', trips),
                         'single_threaded_round_trips_per_s': ping_pong('single', trips // 4)}
-    res['bench'] = bench_in_process(1 if quick else 25)  # 25 cycles = 1 s at 3000 rpm
+    runs = sorted((bench_in_process(1 if quick else 25) for _ in range(1 if quick else 3)),
+                  key=lambda b: b['steps_per_s'])  # 25 cycles = 1 s at 3000 rpm
+    res['bench'] = dict(runs[len(runs) // 2])  # the median run (these machines are noisy)
+    res['bench']['real_time_factor_runs'] = [b['real_time_factor'] for b in runs]
     res['bench']['fraction_of_ping_pong'] = \
         res['bench']['steps_per_s'] / res['ping_pong']['events_round_trips_per_s']
     res['processes'] = bench_processes(2.0 if quick else 10.0)
@@ -268,7 +271,9 @@ def print_table(r: dict) -> None:
          ' round trips/s',
          f"{pp['single_threaded_round_trips_per_s'] / pp['events_round_trips_per_s']:.2f}"),
         ('bench, one process, lockstep, logging', f"{b['steps_per_s']:.0f} steps/s, "
-         f"RTF {b['real_time_factor']:.3f}", f"{b['fraction_of_ping_pong']:.2f} of ceiling"),
+         f"RTF {b['real_time_factor']:.3f} (median)",
+         f"{b['fraction_of_ping_pong']:.2f} of ceiling; runs "
+         + ', '.join(f'{x:.2f}' for x in b['real_time_factor_runs'])),
         ('bench, separate processes', f"{pr['steps_per_s']:.0f} steps/s, "
          f"RTF {pr['real_time_factor']:.3f}",
          f"{pr['steps_per_s'] / pp['events_round_trips_per_s']:.2f} of ceiling"),
