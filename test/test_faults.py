@@ -78,7 +78,7 @@ def test_bad_fault_values_are_refused(bad):
 
 def test_fault_parameters_and_watchdog_through_the_node(tmp_path):
     """Live fault set -> fault event; free-running without commands -> watchdog,
-    coils de-energized; commands back -> recovered."""
+    coils de-energized; undecodable commands dropped; commands back -> recovered."""
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
@@ -119,6 +119,10 @@ def test_fault_parameters_and_watchdog_through_the_node(tmp_path):
         end = time.monotonic() + 10
         while cmd.get_subscription_count() == 0 and time.monotonic() < end:
             spin(0.05)
+        for junk in (b'\x00\x01\x00\x00\xff\xff', b'\x00\x00\x00\x00' + bytes(40)):
+            cmd.publish(junk)  # truncated, then big-endian CDR: dropped, not a command
+            spin(0.05)
+        assert plant.watchdog_tripped and plant.context.ok()
         for _ in range(5):
             cmd.publish(JointState(effort=[0.0, 0.0]))
             spin(0.05)  # each command recovers; 20 periods later it trips again

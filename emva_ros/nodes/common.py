@@ -17,8 +17,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from emva_ros.cdr import Joints, decode_joint_state
 from emva_ros.core.params import ConfigError
 
 # Control-loop topics: reliable, keep last 10 (lockstep must lose nothing).
@@ -111,6 +113,20 @@ class ParamNode(Node):
         return CountingPublisher(self.create_publisher(msg_type, topic, qos), self.sent,
                                  self.resolve_topic_name(topic))
 
+    def joint_state_subscription(self, topic: str, callback: Callable[[Joints], None],
+                                 qos: QoSProfile) -> Any:
+        """Subscribe to a JointState loop topic, decoded by ``emva_ros.cdr`` (no rclpy
+        message objects: see there); an undecodable message is logged and dropped."""
+        def on_data(data: bytes) -> None:
+            try:
+                joints = decode_joint_state(data)
+            except (ValueError, struct.error) as exc:
+                self.get_logger().error(f'{topic}: undecodable JointState dropped: {exc}',
+                                        throttle_duration_sec=1.0)
+                return
+            callback(joints)
+        return self.create_subscription(JointState, topic, on_data, qos, raw=True)
+
     def value(self, name: str) -> Any:
         """Current value of a declared parameter."""
         return self._values[name]
@@ -167,18 +183,16 @@ def seconds_to_ns(t: float) -> int:
 
 
 class StampedInbox:
-    """The latest few messages of a loop topic keyed by header stamp [ns]: the reference
-    runs one period ahead, so a node may hold the inputs of t_k and t_k+1 at once."""
+    """The latest few inputs of a loop topic keyed by stamp [ns]: the reference runs one
+    period ahead, so a node may hold the inputs of t_k and t_k+1 at once."""
 
     def __init__(self, depth: int = 4) -> None:
         self.depth, self.items = depth, {}
 
-    def put(self, msg: Any) -> int:
-        ns = stamp_ns(msg.header.stamp)
-        self.items[ns] = msg
+    def put(self, ns: int, item: Any) -> None:
+        self.items[ns] = item
         if len(self.items) > self.depth:
             del self.items[min(self.items)]
-        return ns
 
     def get(self, ns: int) -> Any:
         return self.items.get(ns)

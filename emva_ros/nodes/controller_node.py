@@ -14,10 +14,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from emva_ros import topics
+from emva_ros.cdr import Joints, JointStateEncoder
 from emva_ros.core.controller import LAWS, ControllerSettings, Measurement, ValveController
 from emva_ros.core.params import load_plant_params
 from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, PublisherPresence,
-                                   StampedInbox, json_msg, run, stamp_ns)
+                                   StampedInbox, json_msg, run)
 
 _D = ControllerSettings()
 # parameter name -> ControllerSettings field
@@ -65,15 +66,16 @@ class ControllerNode(ParamNode):
         settings = ControllerSettings(**{f: self.value(p) for p, f in GAINS.items()})
         self.ctl = ValveController(params, settings, self.value('controller_type'),
                                    self.value('control_period'))
-        self.state: JointState | None = None
+        self.state: Joints | None = None
         self.references = StampedInbox()
         self.has_reference = PublisherPresence(self, topics.REFERENCE)
         self.answered: int | None = None
-        self.cmd = JointState(name=list(topics.COMMAND_NAMES))
+        self.encoder = JointStateEncoder(topics.COMMAND_NAMES)
+        self.cmd = b''  # the last command sent (serialized)
         self.pub = self.publisher(JointState, topics.COMMAND, LOOP_QOS)
         self.pub_events = self.publisher(String, topics.CONTROLLER_EVENTS, EVENT_QOS)
-        self.create_subscription(JointState, topics.STATE, self.on_state, LOOP_QOS)
-        self.create_subscription(JointState, topics.REFERENCE, self.on_reference, LOOP_QOS)
+        self.joint_state_subscription(topics.STATE, self.on_state, LOOP_QOS)
+        self.joint_state_subscription(topics.REFERENCE, self.on_reference, LOOP_QOS)
 
     # -- parameters ---------------------------------------------------------------------
     def on_params(self, changes: dict[str, Any]) -> None:
@@ -90,27 +92,27 @@ class ControllerNode(ParamNode):
             self.get_logger().info(f'controller {old} -> {name} at t={t:.6f} s')
 
     def state_time(self) -> float:
-        return stamp_ns(self.state.header.stamp) * 1e-9 if self.state else 0.0
+        return self.state.stamp_ns * 1e-9 if self.state else 0.0
 
     # -- loop ---------------------------------------------------------------------------
-    def on_state(self, msg: JointState) -> None:
-        if stamp_ns(msg.header.stamp) == self.answered:
+    def on_state(self, state: Joints) -> None:
+        if state.stamp_ns == self.answered:
             self.pub.publish(self.cmd)  # the plant re-sent t_k: answer again
             return
-        self.state = msg
+        self.state = state
         self.try_answer()
 
-    def on_reference(self, msg: JointState) -> None:
+    def on_reference(self, ref: Joints) -> None:
         self.has_reference.seen()
-        ns = self.references.put(msg)
-        if self.state is not None and ns == stamp_ns(self.state.header.stamp):
+        self.references.put(ref.stamp_ns, ref)
+        if self.state is not None and ref.stamp_ns == self.state.stamp_ns:
             self.try_answer()
 
     def try_answer(self) -> None:
         """Answer the state of t_k once its reference (when there is a reference) is in."""
         s = self.state
-        ns = stamp_ns(s.header.stamp)
-        if ns == self.answered or len(s.position) < 4:
+        ns = s.stamp_ns
+        if ns == self.answered or len(s.position) < 4 or len(s.velocity) < 4:
             return
         if self.has_reference():
             r = self.references.get(ns)
@@ -122,8 +124,7 @@ class ControllerNode(ParamNode):
         m = Measurement(ns * 1e-9, s.position[0], s.position[1], s.velocity[0], s.velocity[1],
                         s.position[2], s.position[3], s.velocity[2], s.velocity[3])
         vu, vl = self.ctl.step(m, valve_open)
-        self.cmd.header.stamp = s.header.stamp
-        self.cmd.effort = [vu, vl]
+        self.cmd = self.encoder.encode(ns, effort=(vu, vl))
         self.pub.publish(self.cmd)
         self.answered = ns
 

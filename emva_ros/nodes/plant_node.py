@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from emva_ros import topics
+from emva_ros.cdr import Joints, JointStateEncoder
 from emva_ros.core.controller import ControllerSettings
 from emva_ros.core.events import EventDetector, Sample
 from emva_ros.core.faults import Faults, Sensor
@@ -25,7 +26,7 @@ from emva_ros.core.params import load_plant_params
 from emva_ros.core.plant import Plant, Signals
 from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, PublisherPresence,
                                    StampedInbox, json_msg, run, seconds_to_ns, set_stamp,
-                                   stamp_ns, wall_timer)
+                                   wall_timer)
 
 
 class PlantNode(ParamNode):
@@ -78,7 +79,7 @@ class PlantNode(ParamNode):
         self.since_command = 0
         self.watchdog_tripped = False
         self.pending: dict[str, Any] = {}  # stamp-keyed inputs for the next step
-        self.reference: JointState | None = None  # the one of the period being stepped
+        self.reference: Joints | None = None  # the one of the period being stepped
         self.references = StampedInbox()
         self.has_reference = PublisherPresence(self, topics.REFERENCE)
         self.last_volts = (0.0, 0.0)
@@ -95,13 +96,13 @@ class PlantNode(ParamNode):
         self.pub_contacts = self.publisher(JointState, topics.CONTACTS, EVENT_QOS)
         self.pub_events = self.publisher(String, topics.VALVE_EVENTS, EVENT_QOS)
         self.pub_faults = self.publisher(String, topics.FAULTS, EVENT_QOS)
-        self.create_subscription(JointState, topics.COMMAND, self.on_command, LOOP_QOS)
-        self.create_subscription(JointState, topics.REFERENCE, self.on_reference, LOOP_QOS)
+        self.joint_state_subscription(topics.COMMAND, self.on_command, LOOP_QOS)
+        self.joint_state_subscription(topics.REFERENCE, self.on_reference, LOOP_QOS)
         self._wall0 = time.monotonic()
         self._sim0 = self.plant.t
         self._last_publish = time.monotonic()
         self._next_clock_ns = 0
-        self._state = JointState(name=list(topics.STATE_NAMES))
+        self._state = JointStateEncoder(topics.STATE_NAMES)
         self._forces = Float64MultiArray()
         self._forces.layout.dim = [MultiArrayDimension(label=','.join(topics.FORCE_LABELS),
                                                        size=len(topics.FORCE_LABELS),
@@ -118,7 +119,7 @@ class PlantNode(ParamNode):
     def now_ns(self) -> int:
         return seconds_to_ns(self.plant.t)
 
-    def on_command(self, msg: JointState) -> None:
+    def on_command(self, msg: Joints) -> None:
         volts = self.checked_volts(msg)
         if volts is None:
             return
@@ -129,7 +130,7 @@ class PlantNode(ParamNode):
                 self.watchdog_tripped = False
                 self.fault('watchdog_recovered', 'commands are arriving again')
             return
-        stamp = stamp_ns(msg.header.stamp)
+        stamp = msg.stamp_ns
         if stamp != self.now_ns:
             self.stale_commands += 1
             self.get_logger().warning(
@@ -158,7 +159,7 @@ class PlantNode(ParamNode):
                 self.sensor = Sensor(self.plant.period, changes['fault.seed'])
             self.fault('fault_injected', ', '.join(f'{k}={v}' for k, v in changes.items()))
 
-    def checked_volts(self, msg: JointState) -> tuple[float, float] | None:
+    def checked_volts(self, msg: Joints) -> tuple[float, float] | None:
         """Command voltages, or None (rejected). Non-finite: rejected and counted;
         beyond the supply: clamped. Both publish a fault event."""
         if len(msg.effort) < 2:
@@ -180,12 +181,13 @@ class PlantNode(ParamNode):
         self.pub_faults.publish(json_msg({'t': self.plant.t, 'kind': kind, 'detail': detail}))
         self.get_logger().warning(f'{kind}: {detail}', throttle_duration_sec=1.0)
 
-    def on_reference(self, msg: JointState) -> None:
+    def on_reference(self, msg: Joints) -> None:
         if not self.value('lockstep'):
             self.reference = msg
             return
         self.has_reference.seen()
-        if self.references.put(msg) == self.now_ns:
+        self.references.put(msg.stamp_ns, msg)
+        if msg.stamp_ns == self.now_ns:
             self.try_step()
 
     def try_step(self) -> None:
@@ -229,7 +231,7 @@ class PlantNode(ParamNode):
         self.pace()
         self.publish(s)
 
-    def detect(self, ref: JointState, impacts: list, s: Signals) -> None:
+    def detect(self, ref: Joints, impacts: list, s: Signals) -> None:
         y = self.plant.y
         sample = Sample(self.plant.t, math.degrees(ref.position[0]),
                         ref.velocity[0] * 30.0 / math.pi,  # rad/s -> rpm
@@ -264,14 +266,11 @@ class PlantNode(ParamNode):
             self._next_clock_ns = (ns // period + 1) * period if period > 0 else ns + 1
         if s is None:
             s = self.plant.signals(cylinder_pressure=self._cylinder_pressure())
-        msg = self._state
-        set_stamp(msg.header.stamp, ns)
         vu, vl = self.plant.applied
         xa, xv, va, vv = self.sensor.read(s.x_a, s.x_v, s.v_a, s.v_v, self.plant.faults)
-        msg.position = [xa, xv, s.current_upper, s.current_lower]
-        msg.velocity = [va, vv, s.flux_upper, s.flux_lower]
-        msg.effort = [s.force_lower - s.force_upper, s.gas, vu, vl]
-        self.pub_state.publish(msg)
+        self.pub_state.publish(self._state.encode(
+            ns, (xa, xv, s.current_upper, s.current_lower), (va, vv, s.flux_upper, s.flux_lower),
+            (s.force_lower - s.force_upper, s.gas, vu, vl)))
         if self.value('publish_forces'):
             m = self.plant.params.mechanics
             inertia = -(m.m_a * s.a_a + m.m_v * s.a_v)  # eq (14), d'Alembert
