@@ -1,4 +1,6 @@
-"""sensor_msgs/JointState on the wire (CDR, little-endian), without rclpy message objects.
+"""The loop's messages on the wire (CDR, little-endian), without rclpy message objects.
+
+sensor_msgs/JointState (decoded and encoded) and std_msgs/Float64MultiArray (encoded).
 
 The 10 kHz loop's messages are JointStates. Turning one into a Python message object and
 back costs rclpy about 10 us per delivery, more than the node's own work, so the loop
@@ -110,3 +112,22 @@ class JointStateEncoder:
             else:
                 out.append(head)
         return b''.join(out)
+
+
+class Float64ArrayEncoder:
+    """Serialize std_msgs/Float64MultiArray with one fixed dimension (``label``, ``size``
+    = ``stride`` = the data length) and data_offset 0; only the data changes."""
+
+    def __init__(self, label: str, size: int) -> None:
+        head, o = _U32.pack(1), 8  # one MultiArrayDimension
+        b, o = _string(label, o)
+        pad = _pad(o, 4) - o
+        self._size = size
+        self._head = _LE + head + b + b'\x00' * pad + struct.pack('<IIII', size, size, 0, size)
+        o += pad + 16
+        self._pad8 = b'\x00' * (_pad(o, 8) - o)
+        self._data = struct.Struct(f'<{size}d')
+
+    def encode(self, data: Sequence[float]) -> bytes:
+        """The serialized message (``len(data)`` must be the size given)."""
+        return self._head + self._pad8 + self._data.pack(*data)

@@ -3,8 +3,9 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from emva_ros.cdr import JointStateEncoder, decode_joint_state
+from emva_ros.cdr import Float64ArrayEncoder, JointStateEncoder, decode_joint_state
 
 CASES = [  # names, frame_id, position, velocity, effort
     (('armature', 'valve', 'upper_coil', 'lower_coil'), '', [1e-3, -2.5e-3, 9.0, 0.0],
@@ -46,3 +47,17 @@ def test_a_big_endian_message_is_refused():
     data[1] = 0x00
     with pytest.raises(ValueError, match='little-endian'):
         decode_joint_state(bytes(data))
+
+
+@pytest.mark.parametrize('label,n', [('magnet_upper,magnet_lower,stem', 3), ('a', 1),
+                                      ('abcd', 13), ('', 2)])
+def test_float64_arrays_are_what_rclpy_and_rosbags_read(label, n):
+    values = [0.5 * k - 1.0 for k in range(n)]
+    data = Float64ArrayEncoder(label, n).encode(values)
+    msg = deserialize_message(data, Float64MultiArray)
+    assert list(msg.data) == values and msg.layout.data_offset == 0
+    dim = msg.layout.dim[0]
+    assert (len(msg.layout.dim), dim.label, dim.size, dim.stride) == (1, label, n, n)
+    other = get_typestore(Stores.ROS2_KILTED).deserialize_cdr(
+        data, 'std_msgs/msg/Float64MultiArray')
+    assert list(other.data) == values

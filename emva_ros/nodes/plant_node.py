@@ -15,10 +15,10 @@ from typing import Any
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Float64MultiArray, String
 
 from emva_ros import topics
-from emva_ros.cdr import Joints, JointStateEncoder
+from emva_ros.cdr import Float64ArrayEncoder, Joints, JointStateEncoder
 from emva_ros.core.controller import ControllerSettings
 from emva_ros.core.events import EventDetector, Sample
 from emva_ros.core.faults import Faults, Sensor
@@ -103,10 +103,8 @@ class PlantNode(ParamNode):
         self._last_publish = time.monotonic()
         self._next_clock_ns = 0
         self._state = JointStateEncoder(topics.STATE_NAMES)
-        self._forces = Float64MultiArray()
-        self._forces.layout.dim = [MultiArrayDimension(label=','.join(topics.FORCE_LABELS),
-                                                       size=len(topics.FORCE_LABELS),
-                                                       stride=len(topics.FORCE_LABELS))]
+        self._forces = Float64ArrayEncoder(','.join(topics.FORCE_LABELS),
+                                          len(topics.FORCE_LABELS))
         if self.value('lockstep'):
             wall_timer(self, self.value('resend_period'), self.resend)
         else:
@@ -274,10 +272,10 @@ class PlantNode(ParamNode):
         if self.value('publish_forces'):
             m = self.plant.params.mechanics
             inertia = -(m.m_a * s.a_a + m.m_v * s.a_v)  # eq (14), d'Alembert
-            self._forces.data = [s.force_upper, s.force_lower, s.spring_upper, s.spring_lower,
-                                 s.stem, s.friction, s.gas, s.contact_upper, s.contact_lower,
-                                 s.contact_seat, s.a_a, s.a_v, inertia]
-            self.pub_forces.publish(self._forces)
+            self.pub_forces.publish(self._forces.encode((
+                s.force_upper, s.force_lower, s.spring_upper, s.spring_lower, s.stem,
+                s.friction, s.gas, s.contact_upper, s.contact_lower, s.contact_seat, s.a_a,
+                s.a_v, inertia)))
         self._last_publish = time.monotonic()
 
     def _cylinder_pressure(self) -> float | None:
