@@ -23,14 +23,13 @@ Definitions (SI; angles in crank degrees):
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Iterable
+from typing import Iterable, NamedTuple
 
 from emva_ros.core.plant import Impact
 
 
-@dataclass(frozen=True)
-class Sample:
-    """What the detector reads each control period."""
+class Sample(NamedTuple):
+    """What the detector reads each control period (a NamedTuple: built every period)."""
 
     t: float
     crank_deg: float

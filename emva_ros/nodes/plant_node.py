@@ -103,6 +103,7 @@ class PlantNode(ParamNode):
         self._last_publish = time.monotonic()
         self._next_clock_ns = 0
         self._state = JointStateEncoder(topics.STATE_NAMES)
+        self._masses = (params.mechanics.m_a, params.mechanics.m_v)
         self._forces = Float64ArrayEncoder(','.join(topics.FORCE_LABELS),
                                           len(topics.FORCE_LABELS))
         if self.value('lockstep'):
@@ -164,15 +165,15 @@ class PlantNode(ParamNode):
             self.fault('command_malformed', f'{len(msg.effort)} efforts, expected 2')
             return None
         volts = (float(msg.effort[0]), float(msg.effort[1]))
+        vs = self.plant.supply
+        if -vs <= volts[0] <= vs and -vs <= volts[1] <= vs:
+            return volts  # the usual case (NaN fails these comparisons)
         if not all(math.isfinite(v) for v in volts):
             self.rejected_commands += 1
             self.fault('command_non_finite', f'voltages {volts} rejected')
             return None
-        vs = self.plant.supply
-        if any(abs(v) > vs for v in volts):
-            self.fault('command_clamped', f'voltages {volts} clamped to +-{vs} V')
-            volts = tuple(min(max(v, -vs), vs) for v in volts)
-        return volts
+        self.fault('command_clamped', f'voltages {volts} clamped to +-{vs} V')
+        return tuple(min(max(v, -vs), vs) for v in volts)
 
     def fault(self, kind: str, detail: str) -> None:
         """Publish and log a fault event."""
@@ -213,13 +214,14 @@ class PlantNode(ParamNode):
 
     def advance(self, volts: tuple[float, float]) -> None:
         ref = self.reference
-        impacts = self.plant.step(volts[0], volts[1], self._cylinder_pressure())
+        p_cyl = self._cylinder_pressure()
+        impacts = self.plant.step(volts[0], volts[1], p_cyl)
         self.steps += 1
         for imp in impacts:
             msg = JointState(name=[imp.surface], velocity=[imp.speed])
             set_stamp(msg.header.stamp, seconds_to_ns(imp.time))
             self.pub_contacts.publish(msg)
-        s = self.plant.signals(cylinder_pressure=self._cylinder_pressure())
+        s = self.plant.signals(cylinder_pressure=p_cyl)
         if ref is not None and len(ref.position) >= 5:
             self.detect(ref, impacts, s)
             if self.stop_cycle is not None and ref.position[4] >= self.stop_cycle:
@@ -270,8 +272,8 @@ class PlantNode(ParamNode):
             ns, (xa, xv, s.current_upper, s.current_lower), (va, vv, s.flux_upper, s.flux_lower),
             (s.force_lower - s.force_upper, s.gas, vu, vl)))
         if self.value('publish_forces'):
-            m = self.plant.params.mechanics
-            inertia = -(m.m_a * s.a_a + m.m_v * s.a_v)  # eq (14), d'Alembert
+            m_a, m_v = self._masses
+            inertia = -(m_a * s.a_a + m_v * s.a_v)  # eq (14), d'Alembert
             self.pub_forces.publish(self._forces.encode((
                 s.force_upper, s.force_lower, s.spring_upper, s.spring_lower, s.stem,
                 s.friction, s.gas, s.contact_upper, s.contact_lower, s.contact_seat, s.a_a,
