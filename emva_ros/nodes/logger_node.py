@@ -4,7 +4,8 @@ Subscribes to each topic with ``raw=True`` (the CDR bytes as received) and write
 ``emva_ros.bag.BagWriter``. Log times: with ``use_sim_time`` (the bench), the simulated
 time of the message, that is its header stamp (or a Clock's value), and for messages
 without one the newest simulated time the logger knows (its clock, or the newest stamp it
-recorded): /clock ticks only every ``clock_period``, the stamps every control period.
+recorded; before any, such messages wait for it): /clock ticks only every
+``clock_period``, the stamps every control period.
 Without ``use_sim_time``: the node's (system) time, as rosbag2 records by default.
 ``recording`` starts and stops it live (each start opens a new bag); files split at
 ``max_file_size``; the open chunk is flushed every ``flush_interval`` of wall time, so a
@@ -57,6 +58,7 @@ class LoggerNode(ParamNode):
         self.errors: list[str] = []
         self.recorded_topics: dict[str, str] = {}  # subscribed topic -> type
         self.newest = 0  # newest simulated time recorded [ns] (use_sim_time)
+        self.early: list[tuple[str, bytes]] = []  # unstamped, before any simulated time
         self._subs = []
         self._pending = list(self.value('topics'))
         wall_timer(self, self.value('flush_interval'), self.flush)
@@ -83,6 +85,10 @@ class LoggerNode(ParamNode):
         self.get_logger().info(f'recording to {path}')
 
     def stop(self) -> None:
+        early, self.early = self.early, []
+        for topic, raw in early:  # no simulated time ever came: keep them, at 0
+            if self.bag is not None:
+                self.record(topic, 0, raw)
         if self.bag is not None:
             try:
                 path = self.bag.close()
@@ -128,7 +134,8 @@ class LoggerNode(ParamNode):
 
     def _writer(self, name: str, msgtype: str):
         clock = self.get_clock()
-        stamped = leading_stamp(msgtype) and self.get_parameter('use_sim_time').value
+        sim_time = self.get_parameter('use_sim_time').value
+        stamped = leading_stamp(msgtype) and sim_time
 
         def write(data: bytes) -> None:
             self.received += 1
@@ -138,16 +145,27 @@ class LoggerNode(ParamNode):
                 t = cdr_stamp_ns(data)
                 if t > self.newest:
                     self.newest = t
+                    if self.early:  # now the simulated time is known
+                        early, self.early = self.early, []
+                        for topic, raw in early:
+                            self.record(topic, t, raw)
             else:
                 t = max(clock.now().nanoseconds, self.newest)
-            try:
-                self.bag.write(name, t, data)
-                self.written += 1
-                self.written_by_topic[name] += 1
-            except (OSError, BagError) as exc:
-                self.report(f'write to {self.bag.path} failed: {exc}; recording stopped')
-                self.bag = None
+                if t == 0 and sim_time:  # no simulated time yet (start-up): hold it
+                    self.early.append((name, data))
+                    return
+            self.record(name, t, data)
         return write
+
+    def record(self, topic: str, t: int, data: bytes) -> None:
+        """Write one message into the bag; a failing disk stops recording, reported."""
+        try:
+            self.bag.write(topic, t, data)
+            self.written += 1
+            self.written_by_topic[topic] += 1
+        except (OSError, BagError) as exc:
+            self.report(f'write to {self.bag.path} failed: {exc}; recording stopped')
+            self.bag = None
 
     def flush(self) -> None:
         if self.bag is not None:
