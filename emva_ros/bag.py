@@ -48,7 +48,7 @@ def message_definition(msgtype: str) -> tuple[str, str]:
 
 def leading_stamp(msgtype: str) -> bool:
     """True if the type starts with a time (a std_msgs/Header, or a Time as in Clock), which
-    ``nodes.common.cdr_stamp_ns`` reads from the serialized message."""
+    ``cdr.leading_time_ns`` reads from the serialized message."""
     first = _TYPESTORE.fielddefs[msgtype][1][0][1][1]
     return first in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time')
 

@@ -52,12 +52,18 @@ def _doubles(data: bytes, o: int) -> tuple[tuple[float, ...], int]:
     return struct.unpack_from(f'<{n}d', data, o), o + 8 * n
 
 
+def leading_time_ns(data: bytes) -> int:
+    """The time a serialized message starts with [ns]: a std_msgs/Header's stamp, or a
+    Clock's value (int32 sec, uint32 nanosec right after the encapsulation header)."""
+    sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
 def decode_joint_state(data: bytes) -> Joints:
     """Stamp and arrays of a serialized JointState (names are skipped: each topic's name
     order is fixed and documented in msg_docs)."""
     if data[:2] != _LE[:2]:
         raise ValueError(f'not a little-endian CDR message: header {bytes(data[:4])!r}')
-    sec, nsec = _STAMP.unpack_from(data, 4)
     o = _skip_string(data, 12)  # frame_id
     o = _pad(o, 4)
     count = _U32.unpack_from(data, o)[0]
@@ -67,7 +73,7 @@ def decode_joint_state(data: bytes) -> Joints:
     position, o = _doubles(data, o)
     velocity, o = _doubles(data, o)
     effort, o = _doubles(data, o)
-    return Joints(sec * 1_000_000_000 + nsec, position, velocity, effort)
+    return Joints(leading_time_ns(data), position, velocity, effort)
 
 
 def _string(s: str, o: int) -> tuple[bytes, int]:

@@ -17,8 +17,10 @@ Forces, downward positive (eqs 14-18, 20-21 with restoring springs):
 * contacts at both pole faces and the seat: Hunt-Crossley ``k p (1 + alpha dp/dt) >= 0``.
 
 Coil states are flux linkages [Wb]; ``d lambda/dt = V - R i`` (eq 6), voltage limited to
-the supply. State vector: ``x_a, x_v, v_a, v_v, lambda_u, lambda_l, q_u, q_l, w_u, w_l``
-with q the coil charge [C] and w the copper loss [J].
+the supply. The force laws and the integrator are compiled, in ``dynamics``; this module
+sets them up, steps them, finds the impacts and reports the signals. State vector:
+``x_a, x_v, v_a, v_v, lambda_u, lambda_l, q_u, q_l, w_u, w_l`` with q the coil charge [C]
+and w the copper loss [J].
 """
 from __future__ import annotations
 
@@ -88,7 +90,7 @@ class Plant:
         self.magnet = make_magnet(params.magnet)
         self.supply = params.coil.supply_voltage
         self._half, self._seat = 0.5 * params.stroke, params.seat_position
-        self._d0, self._face_area = params.stem_precompression, params.face_area
+        self._d0 = params.stem_precompression
         self.rhs = make_rhs(params)
         self._c = dynamics.plant_constants(params)
         self._mc = dynamics.magnet_constants(params.magnet)
@@ -174,7 +176,8 @@ class Plant:
                   t0: float, h: float) -> list[Impact]:
         """Impacts whose onset lies in [t0, t0 + h]; speed from the pre-contact motion.
 
-        Only called for substeps where ``dynamics.advance`` saw a contact close."""
+        Called only for the substeps of a period in which ``dynamics.advance`` saw a
+        contact close."""
         half, seat, d0 = self._half, self._seat, self._d0
         found = []
         checks = (('upper_pole', -(y0[XA] + half), -(y1[XA] + half), -y0[VA], -a0[VA]),

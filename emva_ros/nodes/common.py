@@ -160,13 +160,6 @@ def wall_timer(node: Node, period: float, callback: Callable[[], None]):
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
-def cdr_stamp_ns(data: bytes) -> int:
-    """The time at the head of a serialized message [ns]: a std_msgs/Header's stamp or a
-    Clock's value (int32 sec, uint32 nanosec after the 4-byte CDR encapsulation)."""
-    sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
-    return sec * 1_000_000_000 + nsec
-
-
 def stamp_ns(stamp) -> int:
     """builtin_interfaces/Time to integer nanoseconds."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec

@@ -22,7 +22,8 @@ from typing import Any
 
 from emva_ros import topics
 from emva_ros.bag import BagError, BagWriter, bag_path, leading_stamp
-from emva_ros.nodes.common import RECORD_QOS, Param, ParamNode, cdr_stamp_ns, run, wall_timer
+from emva_ros.cdr import leading_time_ns
+from emva_ros.nodes.common import RECORD_QOS, Param, ParamNode, run, wall_timer
 
 DEFAULT_TOPICS = [topics.absolute(t) for t in topics.TYPES]
 
@@ -142,7 +143,7 @@ class LoggerNode(ParamNode):
             if self.bag is None:
                 return
             if stamped:
-                t = cdr_stamp_ns(data)
+                t = leading_time_ns(data)
                 if t > self.newest:
                     self.newest = t
                     if self.early:  # now the simulated time is known

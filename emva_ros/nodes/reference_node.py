@@ -16,10 +16,10 @@ from typing import Any
 from sensor_msgs.msg import JointState
 
 from emva_ros import topics
-from emva_ros.cdr import JointStateEncoder
+from emva_ros.cdr import JointStateEncoder, leading_time_ns
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.reference import PROFILES, EngineReference, EngineSettings
-from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, cdr_stamp_ns, run
+from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, run
 
 _D = EngineSettings()
 LIVE = (
@@ -64,7 +64,7 @@ class ReferenceNode(ParamNode):
         self.pub = self.publisher(JointState, topics.REFERENCE, LOOP_QOS)
         # only the state's stamp is needed: read it from the serialized message
         self.create_subscription(JointState, topics.STATE,
-                                 lambda data: self.on_state(cdr_stamp_ns(data)), LOOP_QOS,
+                                 lambda data: self.on_state(leading_time_ns(data)), LOOP_QOS,
                                  raw=True)
 
     def on_params(self, changes: dict[str, Any]) -> None:
