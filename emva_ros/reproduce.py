@@ -28,10 +28,11 @@ PAPER_PID = (38020.0, 520.0, 7.85)
 
 
 def run_law(p, law: str, rpm: float, cycles: int, close_deg: float = 230.0,
-            **settings) -> list[dict]:
-    """Valve events of an offline lockstep run."""
+            plant_params=None, **settings) -> list[dict]:
+    """Valve events of an offline lockstep run (the plant may differ from the model the
+    controller was made with: ``plant_params``)."""
     ctl = ValveController(p, ControllerSettings(**settings), law=law)
-    plant = Plant(p)
+    plant = Plant(plant_params or p)
     plant.reset('closed', current_upper=ctl.settings.hold_current, t0=1e-3)
     ref = EngineReference(EngineSettings(rpm=rpm, close_deg=close_deg), t0=1e-3)
     trace = Simulation(plant, ctl, ref).run(cycles * 720.0 / (6.0 * rpm))
@@ -172,6 +173,47 @@ def transitions_section(p, cycles: int) -> list[str]:
     return lines
 
 
+def feedback_section(p) -> list[str]:
+    """What the feedback adds to the flux plan: landings under a constant force on the
+    valve that the plan does not know."""
+    lines = ['## What the feedback adds', '',
+             'The closed loops are the flight plan (a feed-forward made on the model) plus '
+             'feedback. Here the plant carries a constant force on the valve '
+             '(`loads.disturbance_force`, downward positive) that the controllers\' model '
+             'does not; worst landing over 2 cycles, 3000 rpm (`feedforward` is the plan '
+             'alone):', '',
+             '| disturbance | law | opening landing | closing landing | missed |',
+             '|---|---|---|---|---|']
+    laws = ('feedforward', 'pid', 'lqr')
+    land = {law: [] for law in laws}  # worst opening, worst closing per disturbance
+    for force in (-40.0, 40.0):
+        q = p.replace(loads={'disturbance_force': force})
+        for law in laws:
+            ev = run_law(p, law, 3000.0, 2, plant_params=q)  # the controller's model: p
+            o = max(e['landing_velocity'] or math.inf for e in ev if e['kind'] == 'opening')
+            c = max(e['landing_velocity'] or math.inf for e in ev if e['kind'] == 'closing')
+            land[law] += [o, c]
+            lines.append(f'| {force:+g} N | {law} | {o:.3f} m/s | {c:.3f} m/s | '
+                         f"{sum(e['missed'] for e in ev)} |")
+    worst = {law: max(v) for law, v in land.items()}
+    kept = [law for law in laws if worst[law] <= 0.23]
+
+    def effect(law: str) -> str:
+        d = [a - b for a, b in zip(land[law], land['feedforward'])]
+        if max(abs(x) for x in d) < 0.01:
+            return f'{law} changes no landing by 0.01 m/s'
+        return (f'{law} lowers {sum(x < -0.01 for x in d)} and raises '
+                f'{sum(x > 0.01 for x in d)} of the {len(d)} worst landings')
+    lines += ['', 'Worst landing under +-40 N: '
+              + ', '.join(f'{law} {worst[law]:.2f} m/s' for law in laws) + '; against the '
+              'plan alone, ' + '; '.join(effect(law) for law in ('pid', 'lqr')) + '. Verdict: '
+              + (f"0.23 m/s is kept by {', '.join(kept)}." if kept else
+                 '**no law keeps 0.23 m/s**: the soft landings are the plan\'s, and with the '
+                 'paper\'s gains the feedback does not reject a disturbance the plan did not '
+                 'expect.'), '']
+    return lines
+
+
 def open_loop_calibration_section(p) -> list[str]:
     """Could the uncalibrated magnet constants give the paper's open loop? A scan."""
     lines = ['## Open loop against the magnet constants', '',
@@ -306,7 +348,8 @@ def main(argv: list[str] | None = None) -> int:
              'for a camless IC engine" beside the bench\'s figure, measured with the stated '
              'definitions, and a verdict.', '',
              *linear_section(p), *pid_rise_section(p), *transitions_section(p, args.cycles),
-             *open_loop_calibration_section(p), *rpm6000_section(p), *figures_section(),
+             *feedback_section(p), *open_loop_calibration_section(p), *rpm6000_section(p),
+             *figures_section(),
              *errata_section()]
     (out / 'reproduction.md').write_text('\n'.join(lines) + '\n')
     print(out / 'reproduction.md')

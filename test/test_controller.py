@@ -96,3 +96,17 @@ def test_closed_loop_lands_softly_every_cycle(paper, law, rpm, close_deg):
         assert not e.missed
         assert e.landing_velocity <= 0.23, e.as_dict()
         assert e.transition_time <= 3.6e-3, e.as_dict()
+
+
+def test_the_flight_plan_alone_lands_softly(paper):
+    """``feedforward`` (the plan, no feedback) lands at or below 0.23 m/s on the model it
+    was made on: the closed loops' soft landings come from it (docs/reproduction.md)."""
+    from emva_ros.core.reference import EngineReference, EngineSettings
+    from emva_ros.core.simulation import Simulation
+    ctl = ValveController(paper, law='feedforward')
+    plant = Plant(paper)
+    plant.reset('closed', current_upper=ctl.settings.hold_current, t0=1e-3)
+    ref = EngineReference(EngineSettings(rpm=3000.0), t0=1e-3)
+    events = Simulation(plant, ctl, ref).run(2 * 720.0 / (6.0 * 3000.0)).events
+    assert [e.kind for e in events] == ['opening', 'closing'] * 2
+    assert all(not e.missed and e.landing_velocity <= 0.23 for e in events)

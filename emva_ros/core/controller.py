@@ -7,6 +7,7 @@ Structure (as ros2_control's controller manager: one interface, switched between
   phase, so a law swap never loses the sequence.
 * A ``FlightLaw`` gives the catching coil's current demand during the flight:
   ``OpenLoopLaw`` a fixed catch current after a delay (the uncontrolled baseline);
+  ``FeedForwardLaw`` the model-based flux plan alone;
   ``PidLaw`` (eq 28) and ``LqrLaw`` (eqs 29-30) a force from position feedback around a
   reference transition plus a model feed-forward, turned into current by inverting the
   magnet model. Magnets only attract: a negative force demand gives zero current.
@@ -31,7 +32,7 @@ from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
 from emva_ros.core.plant import Plant
 
-LAWS = ('open_loop', 'pid', 'lqr')
+LAWS = ('open_loop', 'feedforward', 'pid', 'lqr')
 PAPER_LQR_GAIN = (5230.0, 6380.0, 874.2, 829.0)  # section 5, printed
 
 
@@ -325,6 +326,16 @@ class _TrackingLaw(FlightLaw):
         return 0.0  # the plan ends at contact: hold from contact on
 
 
+class FeedForwardLaw(_TrackingLaw):
+    """The flight plan's flux profile alone, no feedback: what PID and LQR add to it is
+    their difference from this law (docs/reproduction.md measures it)."""
+
+    name = 'feedforward'
+
+    def error_force(self, m: Measurement, x: float, v: float, flight: Flight) -> float:
+        return 0.0
+
+
 class PidLaw(_TrackingLaw):
     """eq (28) on the armature position, derivative filtered, integral clamped."""
 
@@ -368,7 +379,8 @@ class LqrLaw(_TrackingLaw):
         return -float(sum(k * e for k, e in zip(self.k, err)))
 
 
-_LAW_CLASSES = {'open_loop': OpenLoopLaw, 'pid': PidLaw, 'lqr': LqrLaw}
+_LAW_CLASSES = {'open_loop': OpenLoopLaw, 'feedforward': FeedForwardLaw, 'pid': PidLaw,
+                'lqr': LqrLaw}
 
 
 @dataclass
