@@ -78,7 +78,7 @@ class PlantNode(ParamNode):
         self.plant.faults = self.faults_from_params({})
         self.since_command = 0
         self.watchdog_tripped = False
-        self.pending: dict[str, Any] = {}  # stamp-keyed inputs for the next step
+        self.pending_volts: tuple[float, float] | None = None  # the command of t_k
         self.reference: Joints | None = None  # the one of the period being stepped
         self.references = StampedInbox()
         self.has_reference = PublisherPresence(self, topics.REFERENCE)
@@ -136,7 +136,7 @@ class PlantNode(ParamNode):
                 f'command for t={stamp * 1e-9:.6f} s refused: the plant waits for '
                 f't={self.plant.t:.6f} s', throttle_duration_sec=1.0)
             return
-        self.pending['command'] = volts
+        self.pending_volts = volts
         self.try_step()
 
     # -- faults -------------------------------------------------------------------------
@@ -191,13 +191,14 @@ class PlantNode(ParamNode):
 
     def try_step(self) -> None:
         """Lockstep: step once the command of t_k (and its reference, if any) is in."""
-        if self.paused or 'command' not in self.pending:
+        if self.paused or self.pending_volts is None:
             return
         ref = self.references.get(self.now_ns)
         if ref is None and self.has_reference():
             return
         self.reference = ref if ref is not None else self.reference
-        self.advance(self.pending.pop('command'))
+        volts, self.pending_volts = self.pending_volts, None
+        self.advance(volts)
 
     # -- stepping -----------------------------------------------------------------------
     def free_run(self) -> None:

@@ -19,7 +19,7 @@ from emva_ros import topics
 from emva_ros.cdr import JointStateEncoder, leading_time_ns
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.reference import PROFILES, EngineReference, EngineSettings
-from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, run
+from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, StampedInbox, run
 
 _D = EngineSettings()
 LIVE = (
@@ -59,7 +59,7 @@ class ReferenceNode(ParamNode):
         self.settings = settings
         self.last_ns: int | None = None  # stamp of the newest reference sent
         self.state_ns: int | None = None  # stamp of the newest state answered
-        self.outbox: dict[int, bytes] = {}  # the last two references sent, by stamp
+        self.outbox = StampedInbox(depth=2)  # the last two references sent, by stamp
         self.encoder = JointStateEncoder(topics.REFERENCE_NAMES)
         self.pub = self.publisher(JointState, topics.REFERENCE, LOOP_QOS)
         # only the state's stamp is needed: read it from the serialized message
@@ -84,8 +84,8 @@ class ReferenceNode(ParamNode):
                                           ns * 1e-9)
             self.send(ns, self.engine.sample())
         elif ns == self.state_ns:  # the plant re-sent t_k: send t_k and t_k+1 again
-            for stamp in sorted(self.outbox):
-                self.pub.publish(self.outbox[stamp])
+            for stamp in sorted(self.outbox.items):
+                self.pub.publish(self.outbox.get(stamp))
             return
         elif ns > self.last_ns:  # no look-ahead for t_k yet (first periods, a gap)
             self.send(ns, self.engine.step((ns - self.last_ns) * 1e-9))
@@ -98,13 +98,11 @@ class ReferenceNode(ParamNode):
 
     def send(self, ns: int, sample) -> None:
         """Publish the reference of instant ``ns`` (keeps the last two for re-sends)."""
-        if len(self.outbox) >= 2:
-            del self.outbox[min(self.outbox)]
         m = self.encoder.encode(
             ns, (math.radians(sample.crank_deg), sample.lift, sample.cylinder_pressure,
                  1.0 if sample.valve_open else 0.0, float(sample.cycle)),
             (sample.rpm * math.pi / 30.0, sample.lift_rate, 0.0, 0.0, 0.0))
-        self.outbox[ns] = m
+        self.outbox.put(ns, m)
         self.last_ns = ns
         self.pub.publish(m)
 
