@@ -87,10 +87,8 @@ class JointStateEncoder:
     arrays change from message to message."""
 
     def __init__(self, names: Sequence[str], frame_id: str = '') -> None:
-        parts, o = [], 12  # encapsulation + stamp
-        for text in (frame_id,):
-            b, o = _string(text, o)
-            parts.append(b)
+        frame, o = _string(frame_id, 12)  # after encapsulation + stamp
+        parts = [frame]
         pad = _pad(o, 4) - o
         parts.append(b'\x00' * pad + _U32.pack(len(names)))
         o += pad + 4
@@ -128,7 +126,6 @@ class Float64ArrayEncoder:
         head, o = _U32.pack(1), 8  # one MultiArrayDimension
         b, o = _string(label, o)
         pad = _pad(o, 4) - o
-        self._size = size
         self._head = _LE + head + b + b'\x00' * pad + struct.pack('<IIII', size, size, 0, size)
         o += pad + 16
         self._pad8 = b'\x00' * (_pad(o, 8) - o)
