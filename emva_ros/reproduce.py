@@ -49,6 +49,13 @@ def stats(events: list[dict], kind: str) -> dict:
             'time_ms': mean(times) * 1e3 if times else None, 'seating': mean(seats)}
 
 
+def worst_of(events: list[dict], key: str, kind: str | None = None) -> float:
+    """Largest ``key`` (e.g. 'landing_velocity') over the events (of ``kind``); a missing
+    value (a missed catch) counts as infinite."""
+    return max((e[key] if e[key] is not None else math.inf) for e in events
+               if kind is None or e['kind'] == kind)
+
+
 def f3(v, unit: str = '') -> str:
     return '-' if v is None else f'{v:.3g}{unit}'
 
@@ -144,7 +151,7 @@ def transitions_section(p, cycles: int) -> list[str]:
         return all(not e['missed'] and e['landing_velocity'] <= 0.23
                    and e['transition_time'] is not None and e['transition_time'] <= 3.6e-3
                    for e in ev)
-    worst = {law: max((e['landing_velocity'] or math.inf) for e in results[law])
+    worst = {law: worst_of(results[law], 'landing_velocity')
              for law in ('pid', 'lqr', 'lqr (printed K)')}
     lines += ['', 'Paper: uncontrolled 0.52 m/s, controlled 0.23 m/s, transition 3.42 ms.',
               f'- Transition time: open loop {min(t_ol):.2f}-{max(t_ol):.2f} ms: '
@@ -190,8 +197,8 @@ def feedback_section(p) -> list[str]:
         q = p.replace(loads={'disturbance_force': force})
         for law in laws:
             ev = run_law(p, law, 3000.0, 2, plant_params=q)  # the controller's model: p
-            o = max(e['landing_velocity'] or math.inf for e in ev if e['kind'] == 'opening')
-            c = max(e['landing_velocity'] or math.inf for e in ev if e['kind'] == 'closing')
+            o = worst_of(ev, 'landing_velocity', 'opening')
+            c = worst_of(ev, 'landing_velocity', 'closing')
             land[law] += [o, c]
             lines.append(f'| {force:+g} N | {law} | {o:.3f} m/s | {c:.3f} m/s | '
                          f"{sum(e['missed'] for e in ev)} |")
@@ -234,8 +241,7 @@ def open_loop_calibration_section(p) -> list[str]:
                              hold_current=14.0 if kb > 3e-4 else 9.0)
                 if len(ev) < 4 or any(e['missed'] for e in ev):
                     continue
-                v = max(e['landing_velocity'] for e in ev)
-                t = max(e['transition_time'] for e in ev)
+                v, t = worst_of(ev, 'landing_velocity'), worst_of(ev, 'transition_time')
                 best = min(best or (math.inf,), (v, t, cur))
         if best:
             found.append(best)
@@ -274,8 +280,7 @@ def rpm6000_section(p) -> list[str]:
                  else 'see the misses above.'), '']
     for law in ('pid', 'lqr'):
         ev = run_law(p, law, 6000.0, 4, close_deg=310.0)
-        worst_v = max((e['landing_velocity'] or math.inf) for e in ev)
-        worst_t = max((e['transition_time'] or math.inf) for e in ev)
+        worst_v, worst_t = worst_of(ev, 'landing_velocity'), worst_of(ev, 'transition_time')
         ok = worst_v <= 0.23 and worst_t <= 3.6e-3 and not any(e['missed'] for e in ev)
         lines.append(f'- {law}, 10-310 deg: worst landing {worst_v:.3g} m/s, longest 5-95 % '
                      f'time {1e3 * worst_t:.3g} ms: '
