@@ -70,7 +70,8 @@ class _Topic:
     name: str
     msgtype: str
     qos: str
-    digest: str
+    definition: str  # ros2msg text with dependencies
+    digest: str  # RIHS01 type hash
     schema_id: int = 0
     channel_id: int = 0
     count: int = 0
@@ -114,9 +115,8 @@ class BagWriter:
             self._register(topic)
 
     def _register(self, topic: _Topic) -> None:
-        text, _ = message_definition(topic.msgtype)
         w = self.file.writer
-        topic.schema_id = w.add_schema(topic.msgtype, 'ros2msg', text.encode())
+        topic.schema_id = w.add_schema(topic.msgtype, 'ros2msg', topic.definition.encode())
         topic.channel_id = w.add_channel(
             topic.name, 'cdr', topic.schema_id,
             {'offered_qos_profiles': topic.qos, 'topic_type_hash': topic.digest})
@@ -137,8 +137,7 @@ class BagWriter:
         """Declare a topic (absolute name, e.g. '/emva/state', type 'pkg/msg/Type')."""
         if name in self.topics:
             return
-        _, digest = message_definition(msgtype)
-        topic = _Topic(name, msgtype, qos, digest)
+        topic = _Topic(name, msgtype, qos, *message_definition(msgtype))
         self.topics[name] = topic
         self._register(topic)
 
