@@ -98,8 +98,7 @@ class PlantNode(ParamNode):
         self.pub_faults = self.publisher(String, topics.FAULTS, EVENT_QOS)
         self.joint_state_subscription(topics.COMMAND, self.on_command, LOOP_QOS)
         self.joint_state_subscription(topics.REFERENCE, self.on_reference, LOOP_QOS)
-        self._wall0 = time.monotonic()
-        self._sim0 = self.plant.t
+        self._pace_origin: tuple[float, float] | None = None  # (wall, sim) of the 1st step
         self._last_publish = time.monotonic()
         self._next_clock_ns = 0
         self._state = JointStateEncoder(topics.STATE_NAMES)
@@ -214,6 +213,8 @@ class PlantNode(ParamNode):
         self.advance(self.last_volts)
 
     def advance(self, volts: tuple[float, float]) -> None:
+        if self._pace_origin is None:  # pacing counts from the first step, not start-up
+            self._pace_origin = (time.monotonic(), self.plant.t)
         ref = self.reference
         p_cyl = self._cylinder_pressure()
         impacts = self.plant.step(volts[0], volts[1], p_cyl)
@@ -251,7 +252,8 @@ class PlantNode(ParamNode):
         rtf = self.value('real_time_factor')
         if rtf <= 0.0 or not self.value('lockstep'):
             return
-        ahead = (self.plant.t - self._sim0) / rtf - (time.monotonic() - self._wall0)
+        wall0, sim0 = self._pace_origin
+        ahead = (self.plant.t - sim0) / rtf - (time.monotonic() - wall0)
         if ahead > 1e-3:
             time.sleep(ahead)
 
