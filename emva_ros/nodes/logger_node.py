@@ -59,6 +59,8 @@ class LoggerNode(ParamNode):
         self.errors: list[str] = []
         self.recorded_topics: dict[str, str] = {}  # subscribed topic -> type
         self.newest = 0  # newest simulated time recorded [ns] (use_sim_time)
+        # under sim time, recording /clock makes ``newest`` at least the clock's time
+        self.newest_has_clock = False
         self.early: list[tuple[str, bytes]] = []  # unstamped, before any simulated time
         self._subs = []
         self._pending = list(self.value('topics'))
@@ -128,6 +130,8 @@ class LoggerNode(ParamNode):
                                            self._writer(name, msgtype), RECORD_QOS,
                                            raw=True)
             self.recorded_topics[name] = msgtype
+            if name == topics.CLOCK and self.get_parameter('use_sim_time').value:
+                self.newest_has_clock = True
             self._subs.append(sub)
             self._pending.remove(name)
             if self.bag is not None:
@@ -150,8 +154,9 @@ class LoggerNode(ParamNode):
                         early, self.early = self.early, []
                         for topic, raw in early:
                             self.record(topic, t, raw)
-            else:
-                t = max(clock.now().nanoseconds, self.newest)
+            else:  # max(clock, newest): newest alone if it follows the recorded /clock
+                t = self.newest if self.newest_has_clock else \
+                    max(clock.now().nanoseconds, self.newest)
                 if t == 0 and sim_time:  # no simulated time yet (start-up): hold it
                     self.early.append((name, data))
                     return
