@@ -19,6 +19,8 @@ reference:
     open_deg: 10.0           # crank deg (0 = gas-exchange TDC)
     close_deg: 230.0
     profile: transition
+    sample_period: 0.0001    # s between trajectory points (the plant's control_period)
+    horizon: 0.001           # s each trajectory reaches beyond its /clock tick
 controller:
   ros__parameters:
     use_sim_time: true

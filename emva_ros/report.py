@@ -43,9 +43,12 @@ def read_bag(path: str | Path) -> dict:
             if topic == topics.absolute(topics.STATE):
                 t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
                 rows['state'].append([t, *msg.position, *msg.velocity, *msg.effort])
-            elif topic == topics.absolute(topics.REFERENCE):
-                t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                rows['reference'].append([t, *msg.position, msg.velocity[0]])
+            elif topic == topics.absolute(topics.REFERENCE):  # a trajectory per tick
+                t0 = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec  # ns: exact
+                for pt in msg.points:
+                    dt = pt.time_from_start.sec * 10**9 + pt.time_from_start.nanosec
+                    rows['reference'].append([(t0 + dt) * 1e-9, *pt.positions,
+                                              pt.velocities[0]])
             elif topic == topics.absolute(topics.FORCES):
                 rows['forces'].append([stamp * 1e-9, *msg.data])
             elif topic == topics.absolute(topics.VALVE_EVENTS):
@@ -60,7 +63,8 @@ def read_bag(path: str | Path) -> dict:
 
 
 def _dedup(a: np.ndarray) -> np.ndarray:
-    """Keep the last row of each time stamp (re-sent states), in time order."""
+    """Keep the last row of each time stamp (re-sent states, overlapping reference
+    trajectories), in time order."""
     if a.size == 0:
         return a.reshape(0, 1)
     _, idx = np.unique(a[::-1, 0], return_index=True)

@@ -10,7 +10,7 @@ STATE = 'emva/state'                      # sensor_msgs/msg/JointState, every pe
 FORCES = 'emva/forces'                    # std_msgs/msg/Float64MultiArray, every period
 CONTACTS = 'emva/contacts'                # sensor_msgs/msg/JointState, on each impact
 COMMAND = 'emva/command'                  # sensor_msgs/msg/JointState, every period
-REFERENCE = 'emva/reference'              # sensor_msgs/msg/JointState, every period
+REFERENCE = 'emva/reference'              # trajectory_msgs/msg/JointTrajectory, per tick
 VALVE_EVENTS = 'emva/valve_events'        # std_msgs/msg/String (JSON), per transition
 CONTROLLER_EVENTS = 'emva/controller_events'  # std_msgs/msg/String (JSON), per swap
 FAULTS = 'emva/faults'                    # std_msgs/msg/String (JSON), per fault
@@ -21,7 +21,7 @@ TYPES = {
     FORCES: 'std_msgs/msg/Float64MultiArray',
     CONTACTS: 'sensor_msgs/msg/JointState',
     COMMAND: 'sensor_msgs/msg/JointState',
-    REFERENCE: 'sensor_msgs/msg/JointState',
+    REFERENCE: 'trajectory_msgs/msg/JointTrajectory',
     VALVE_EVENTS: 'std_msgs/msg/String',
     CONTROLLER_EVENTS: 'std_msgs/msg/String',
     FAULTS: 'std_msgs/msg/String',

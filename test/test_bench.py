@@ -53,15 +53,23 @@ def test_log_times_are_the_messages_simulated_times(tmp_path):
     state published with them (the clock ticks only every millisecond)."""
     summary = make_bench(tmp_path, 'run', cycles=1).run()
     times: dict[str, list[int]] = {}
+    reference: set[int] = set()  # the instants of every reference point
     with AnyReader([Path(summary['bag'])]) as reader:
         for conn, log_time, raw in reader.messages():
             times.setdefault(conn.topic, []).append(log_time)
-            if conn.msgtype == 'sensor_msgs/msg/JointState':
-                stamp = reader.deserialize(raw, conn.msgtype).header.stamp
-                assert log_time == stamp.sec * 10**9 + stamp.nanosec
+            if conn.msgtype in ('sensor_msgs/msg/JointState',
+                                'trajectory_msgs/msg/JointTrajectory'):
+                msg = reader.deserialize(raw, conn.msgtype)
+                stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+                assert log_time == stamp
+            if conn.topic == '/emva/reference':
+                reference.update(stamp + p.time_from_start.sec * 10**9
+                                 + p.time_from_start.nanosec for p in msg.points)
     states = sorted(set(times['/emva/state']))
     assert sorted(set(times['/emva/forces'])) == states
     assert len(states) > 300 and max(b - a for a, b in zip(states, states[1:])) == 100_000
+    # the reference is sampled at every state's instant exactly (same nanosecond grid)
+    assert set(states) <= reference
 
 
 def test_two_lockstep_runs_give_identical_state_sequences(tmp_path):

@@ -6,6 +6,7 @@ import math
 import struct
 import sys
 import time
+from bisect import bisect_right
 from collections import Counter
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -19,8 +20,9 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
 
-from emva_ros.cdr import Joints, decode_joint_state
+from emva_ros.cdr import Joints, JointStateDecoder, JointTrajectoryDecoder
 from emva_ros.core.params import ConfigError
 
 # Control-loop topics: reliable, keep last 10 (lockstep must lose nothing).
@@ -117,15 +119,26 @@ class ParamNode(Node):
                                  qos: QoSProfile) -> Any:
         """Subscribe to a JointState loop topic, decoded by ``emva_ros.cdr`` (no rclpy
         message objects: see there); an undecodable message is logged and dropped."""
+        return self._decoded_subscription(JointState, topic, JointStateDecoder(), callback,
+                                          qos)
+
+    def trajectory_subscription(self, topic: str, callback: Callable[[list[Joints]], None],
+                                qos: QoSProfile) -> Any:
+        """Subscribe to a JointTrajectory (the reference), decoded into stamped points."""
+        return self._decoded_subscription(JointTrajectory, topic, JointTrajectoryDecoder(),
+                                          callback, qos)
+
+    def _decoded_subscription(self, msg_type: type, topic: str, decode: Callable[[bytes], Any],
+                              callback: Callable[[Any], None], qos: QoSProfile) -> Any:
         def on_data(data: bytes) -> None:
             try:
-                joints = decode_joint_state(data)
+                decoded = decode(data)
             except (ValueError, struct.error) as exc:
-                self.get_logger().error(f'{topic}: undecodable JointState dropped: {exc}',
-                                        throttle_duration_sec=1.0)
+                self.get_logger().error(f'{topic}: undecodable {msg_type.__name__} dropped: '
+                                        f'{exc}', throttle_duration_sec=1.0)
                 return
-            callback(joints)
-        return self.create_subscription(JointState, topic, on_data, qos, raw=True)
+            callback(decoded)
+        return self.create_subscription(msg_type, topic, on_data, qos, raw=True)
 
     def value(self, name: str) -> Any:
         """Current value of a declared parameter."""
@@ -175,20 +188,25 @@ def seconds_to_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
-class StampedInbox:
-    """The latest few inputs of a loop topic keyed by stamp [ns]: the reference runs one
-    period ahead, so a node may hold the inputs of t_k and t_k+1 at once."""
+class ReferenceTrack:
+    """The newest reference trajectory, sampled and held: the reference at t is its newest
+    point at or before t, once a point at or after t has arrived (the trajectory covers
+    t). Each trajectory replaces the one before (it starts at the plant's present)."""
 
-    def __init__(self, depth: int = 4) -> None:
-        self.depth, self.items = depth, {}
+    def __init__(self) -> None:
+        self.stamps: list[int] = []
+        self.points: list[Joints] = []
 
-    def put(self, ns: int, item: Any) -> None:
-        self.items[ns] = item
-        if len(self.items) > self.depth:
-            del self.items[min(self.items)]
+    def replace(self, points: list[Joints]) -> None:
+        if points:
+            self.points, self.stamps = points, [p.stamp_ns for p in points]
 
-    def get(self, ns: int) -> Any:
-        return self.items.get(ns)
+    def at(self, ns: int) -> Joints | None:
+        """The reference at ``ns``, or None if the trajectory does not cover it."""
+        stamps = self.stamps
+        if not stamps or stamps[-1] < ns or stamps[0] > ns:
+            return None
+        return self.points[bisect_right(stamps, ns) - 1]
 
 
 class PublisherPresence:

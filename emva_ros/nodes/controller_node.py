@@ -18,7 +18,7 @@ from emva_ros.cdr import Joints, JointStateEncoder
 from emva_ros.core.controller import LAWS, ControllerSettings, Measurement, ValveController
 from emva_ros.core.params import load_plant_params
 from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, PublisherPresence,
-                                   StampedInbox, json_msg, run)
+                                   ReferenceTrack, json_msg, run)
 
 _D = ControllerSettings()
 # parameter name -> ControllerSettings field
@@ -49,7 +49,8 @@ SPECS = (
 
 
 class ControllerNode(ParamNode):
-    """Answers each plant state (with its reference) with the coil voltages."""
+    """Answers each plant state (with the reference sampled at its stamp) with the coil
+    voltages."""
 
     PARAMS = (
         Param('config', 'paper.yaml', 'plant parameter file (the model the laws use)',
@@ -67,7 +68,7 @@ class ControllerNode(ParamNode):
         self.ctl = ValveController(params, settings, self.value('controller_type'),
                                    self.value('control_period'))
         self.state: Joints | None = None
-        self.references = StampedInbox()
+        self.references = ReferenceTrack()
         self.has_reference = PublisherPresence(self, topics.REFERENCE)
         self.answered: int | None = None
         self.encoder = JointStateEncoder(topics.COMMAND_NAMES)
@@ -75,7 +76,7 @@ class ControllerNode(ParamNode):
         self.pub = self.publisher(JointState, topics.COMMAND, LOOP_QOS)
         self.pub_events = self.publisher(String, topics.CONTROLLER_EVENTS, EVENT_QOS)
         self.joint_state_subscription(topics.STATE, self.on_state, LOOP_QOS)
-        self.joint_state_subscription(topics.REFERENCE, self.on_reference, LOOP_QOS)
+        self.trajectory_subscription(topics.REFERENCE, self.on_reference, LOOP_QOS)
 
     # -- parameters ---------------------------------------------------------------------
     def on_params(self, changes: dict[str, Any]) -> None:
@@ -102,10 +103,10 @@ class ControllerNode(ParamNode):
         self.state = state
         self.try_answer()
 
-    def on_reference(self, ref: Joints) -> None:
+    def on_reference(self, points: list[Joints]) -> None:
         self.has_reference.seen()
-        self.references.put(ref.stamp_ns, ref)
-        if self.state is not None and ref.stamp_ns == self.state.stamp_ns:
+        self.references.replace(points)
+        if self.state is not None:
             self.try_answer()
 
     def try_answer(self) -> None:
@@ -115,7 +116,7 @@ class ControllerNode(ParamNode):
         if ns == self.answered or len(s.position) < 4 or len(s.velocity) < 4:
             return
         if self.has_reference():
-            r = self.references.get(ns)
+            r = self.references.at(ns)
             if r is None:
                 return
             valve_open = r.position[3] > 0.5

@@ -1,8 +1,8 @@
 """plant: the EMVA simulator node and the bench's time authority (/clock).
 
-Lockstep: at each control period t_k the plant publishes /clock and emva/state stamped t_k,
-then waits for emva/command (and emva/reference, when a reference publisher exists)
-stamped t_k before it advances. Free-running: a wall timer advances one period at a time
+Lockstep: at each control period t_k the plant publishes emva/state stamped t_k (and /clock
+every ``clock_period``), then waits for emva/command stamped t_k (and, when a reference
+publisher exists, for an emva/reference trajectory that covers t_k) before it advances. Free-running: a wall timer advances one period at a time
 and the latest command acts when it arrives. The real-time factor paces simulated time
 against wall time (0: as fast as possible, lockstep only).
 """
@@ -25,7 +25,7 @@ from emva_ros.core.faults import Faults, Sensor
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.plant import Plant, Signals
 from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, PublisherPresence,
-                                   StampedInbox, json_msg, run, seconds_to_ns, set_stamp,
+                                   ReferenceTrack, json_msg, run, seconds_to_ns, set_stamp,
                                    wall_timer)
 
 
@@ -80,10 +80,12 @@ class PlantNode(ParamNode):
         self.watchdog_tripped = False
         self.pending_volts: tuple[float, float] | None = None  # the command of t_k
         self.reference: Joints | None = None  # the one of the period being stepped
-        self.references = StampedInbox()
+        self.references = ReferenceTrack()
         self.has_reference = PublisherPresence(self, topics.REFERENCE)
         self.last_volts = (0.0, 0.0)
         self.steps = 0
+        self._t0_ns = seconds_to_ns(self.value('start_time'))  # stamps: on an exact ns grid
+        self._period_ns = seconds_to_ns(self.value('control_period'))
         self.paused = False  # the bench stops stepping to drain in-flight messages
         self.stop_cycle: int | None = None  # pause on reaching this engine cycle
         self.done = Future()
@@ -97,7 +99,7 @@ class PlantNode(ParamNode):
         self.pub_events = self.publisher(String, topics.VALVE_EVENTS, EVENT_QOS)
         self.pub_faults = self.publisher(String, topics.FAULTS, EVENT_QOS)
         self.joint_state_subscription(topics.COMMAND, self.on_command, LOOP_QOS)
-        self.joint_state_subscription(topics.REFERENCE, self.on_reference, LOOP_QOS)
+        self.trajectory_subscription(topics.REFERENCE, self.on_reference, LOOP_QOS)
         self._pace_origin: tuple[float, float] | None = None  # (wall, sim) of the 1st step
         self._last_publish = time.monotonic()
         self._next_clock_ns = 0
@@ -115,7 +117,8 @@ class PlantNode(ParamNode):
     # -- inputs -------------------------------------------------------------------------
     @property
     def now_ns(self) -> int:
-        return seconds_to_ns(self.plant.t)
+        """Stamp of t_k [ns]: start_time + k control periods, exactly."""
+        return self._t0_ns + self.steps * self._period_ns
 
     def on_command(self, msg: Joints) -> None:
         volts = self.checked_volts(msg)
@@ -179,20 +182,17 @@ class PlantNode(ParamNode):
         self.pub_faults.publish(json_msg({'t': self.plant.t, 'kind': kind, 'detail': detail}))
         self.get_logger().warning(f'{kind}: {detail}', throttle_duration_sec=1.0)
 
-    def on_reference(self, msg: Joints) -> None:
-        if not self.value('lockstep'):
-            self.reference = msg
-            return
+    def on_reference(self, points: list[Joints]) -> None:
         self.has_reference.seen()
-        self.references.put(msg.stamp_ns, msg)
-        if msg.stamp_ns == self.now_ns:
+        self.references.replace(points)
+        if self.value('lockstep'):
             self.try_step()
 
     def try_step(self) -> None:
         """Lockstep: step once the command of t_k (and its reference, if any) is in."""
         if self.paused or self.pending_volts is None:
             return
-        ref = self.references.get(self.now_ns)
+        ref = self.references.at(self.now_ns)
         if ref is None and self.has_reference():
             return
         self.reference = ref if ref is not None else self.reference
@@ -210,6 +210,7 @@ class PlantNode(ParamNode):
             self.last_volts = (-vs, -vs)  # drive both currents to zero, then nothing
             self.fault('watchdog', f'no command for {self.value("watchdog_periods")} '
                        'periods: both coils de-energized')
+        self.reference = self.references.at(self.now_ns) or self.reference  # else hold
         self.advance(self.last_volts)
 
     def advance(self, volts: tuple[float, float]) -> None:

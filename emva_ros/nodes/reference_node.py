@@ -1,25 +1,30 @@
 """reference: crank speed and angle, valve timing, lift profile and cylinder pressure.
 
-Publishes emva/reference once per plant period from ``core.reference.EngineReference``,
-one period ahead: the state of t_k triggers the reference of t_k+1 (the reference depends
-on time only), so it waits at the controller and the plant before their state arrives and
-the loop has two hops per period (plant -> controller -> plant), not three. The first
-state is answered for its own instant too. Speed, timing and profile are live
-parameters (``rpm`` with ``rpm_ramp``, ``open_deg``, ``close_deg``, ``profile``, ...).
+Publishes emva/reference, a trajectory_msgs/JointTrajectory sampled every
+``sample_period`` from ``core.reference.EngineReference``, on each /clock tick: the points
+from that instant to ``horizon`` beyond it (as a JointTrajectoryController receives its
+targets). The controller and the plant sample it at each state's stamp, so the control
+loop itself has two hops per period (plant -> controller -> plant) and the reference one
+message per clock tick. Speed, timing and profile are live parameters (``rpm`` with
+``rpm_ramp``, ``open_deg``, ``close_deg``, ``profile``, ...); a change shows in the points
+computed after it (at most ``horizon`` later in simulated time).
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import fields, replace
 from typing import Any
 
-from sensor_msgs.msg import JointState
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import JointTrajectory
 
 from emva_ros import topics
-from emva_ros.cdr import JointStateEncoder, leading_time_ns
+from emva_ros.cdr import JointTrajectoryEncoder, leading_time_ns
 from emva_ros.core.params import load_plant_params
-from emva_ros.core.reference import PROFILES, EngineReference, EngineSettings
-from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, StampedInbox, run
+from emva_ros.core.reference import (PROFILES, EngineReference, EngineSettings,
+                                    ReferenceSample)
+from emva_ros.nodes.common import LOOP_QOS, Param, ParamNode, run, seconds_to_ns
 
 _D = EngineSettings()
 LIVE = (
@@ -42,29 +47,34 @@ LIVE = (
 
 
 class ReferenceNode(ParamNode):
-    """Answers the plant state of t_k with the engine reference of t_k+1 (see above)."""
+    """Publishes the engine reference over the coming ``horizon`` at each /clock tick."""
 
     PARAMS = (Param('config', 'paper.yaml', 'plant parameter file (for the lift)',
                     read_only=True),
               Param('start_crank_deg', 0.0, 'crank angle at the first period', 'crank deg',
-                    0.0, 720.0, read_only=True)) + LIVE
+                    0.0, 720.0, read_only=True),
+              Param('sample_period', 1e-4, 'time between trajectory points (the plant\'s '
+                    'control_period)', 's', 1e-5, 1e-2, read_only=True),
+              Param('horizon', 1e-3, 'how far each trajectory reaches beyond its /clock '
+                    'tick (at least the plant\'s clock_period; a longer gap between ticks '
+                    'extends it)', 's', 1e-5, 1.0)) + LIVE
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('reference', **kwargs)
         lift = load_plant_params(self.value('config')).mechanics.lift
         names = {f.name for f in fields(EngineSettings)}
-        settings = EngineSettings(lift=lift, **{p.name: self.value(p.name) for p in LIVE
-                                                if p.name in names})
+        self.settings = EngineSettings(lift=lift, **{p.name: self.value(p.name) for p in LIVE
+                                                     if p.name in names})
         self.engine: EngineReference | None = None
-        self.settings = settings
-        self.last_ns: int | None = None  # stamp of the newest reference sent
-        self.state_ns: int | None = None  # stamp of the newest state answered
-        self.outbox = StampedInbox(depth=2)  # the last two references sent, by stamp
-        self.encoder = JointStateEncoder(topics.REFERENCE_NAMES)
-        self.pub = self.publisher(JointState, topics.REFERENCE, LOOP_QOS)
-        # only the state's stamp is needed: read it from the serialized message
-        self.create_subscription(JointState, topics.STATE,
-                                 lambda data: self.on_state(leading_time_ns(data)), LOOP_QOS,
+        self.samples: deque[tuple[int, ReferenceSample]] = deque()  # computed, from the present on
+        self.last_tick: int | None = None
+        self.longest_gap = 0  # between /clock ticks [ns]
+        self.period_ns = seconds_to_ns(self.value('sample_period'))
+        self.encoder = JointTrajectoryEncoder(topics.REFERENCE_NAMES)
+        self.pub = self.publisher(JointTrajectory, topics.REFERENCE, LOOP_QOS)
+        # only the tick's time is needed: read it from the serialized Clock
+        self.create_subscription(Clock, topics.CLOCK,
+                                 lambda data: self.on_clock(leading_time_ns(data)), LOOP_QOS,
                                  raw=True)
 
     def on_params(self, changes: dict[str, Any]) -> None:
@@ -77,34 +87,32 @@ class ReferenceNode(ParamNode):
         else:
             self.settings = replace(self.settings, **live)
 
-    def on_state(self, ns: int) -> None:
-        """The plant published its state of t_k = ``ns``."""
+    def on_clock(self, ns: int) -> None:
+        """A /clock tick at ``ns`` (the plant's present): publish the reference from the
+        newest sample at or before it to ``horizon`` beyond it."""
         if self.engine is None:
             self.engine = EngineReference(self.settings, self.value('start_crank_deg'),
                                           ns * 1e-9)
-            self.send(ns, self.engine.sample())
-        elif ns == self.state_ns:  # the plant re-sent t_k: send t_k and t_k+1 again
-            for stamp in sorted(self.outbox.items):
-                self.pub.publish(self.outbox.get(stamp))
-            return
-        elif ns > self.last_ns:  # no look-ahead for t_k yet (first periods, a gap)
-            self.send(ns, self.engine.step((ns - self.last_ns) * 1e-9))
-        elif ns < self.last_ns:
-            return  # older than what was sent: nothing to do
-        if self.state_ns is not None and ns > self.state_ns:
-            ahead = ns + (ns - self.state_ns)  # one plant period on
-            self.send(ahead, self.engine.step((ahead - self.last_ns) * 1e-9))
-        self.state_ns = ns
+            self.samples.append((ns, self.engine.sample()))
+        if self.last_tick is not None and ns - self.last_tick > self.longest_gap:
+            self.longest_gap = ns - self.last_tick
+        self.last_tick = max(ns, self.last_tick or ns)
+        samples = self.samples
+        reach = ns + max(seconds_to_ns(self.value('horizon')), self.longest_gap)
+        while samples[-1][0] < reach:
+            samples.append((samples[-1][0] + self.period_ns,
+                            self.engine.step(self.period_ns * 1e-9)))
+        while len(samples) > 1 and samples[1][0] <= ns:
+            samples.popleft()
+        self.pub.publish(self.encode(samples))
 
-    def send(self, ns: int, sample) -> None:
-        """Publish the reference of instant ``ns`` (keeps the last two for re-sends)."""
-        m = self.encoder.encode(
-            ns, (math.radians(sample.crank_deg), sample.lift, sample.cylinder_pressure,
-                 1.0 if sample.valve_open else 0.0, float(sample.cycle)),
-            (sample.rpm * math.pi / 30.0, sample.lift_rate, 0.0, 0.0, 0.0))
-        self.outbox.put(ns, m)
-        self.last_ns = ns
-        self.pub.publish(m)
+    def encode(self, samples: deque[tuple[int, ReferenceSample]]) -> bytes:
+        """The trajectory of ``samples`` (stamped at the first; SI: rad, m, Pa, rad/s)."""
+        t0 = samples[0][0]
+        return self.encoder.encode(t0, [
+            (t - t0, (math.radians(s.crank_deg), s.lift, s.cylinder_pressure,
+                      1.0 if s.valve_open else 0.0, float(s.cycle)),
+             (s.rpm * math.pi / 30.0, s.lift_rate, 0.0, 0.0, 0.0)) for t, s in samples])
 
 
 def main(args: list[str] | None = None) -> int:
