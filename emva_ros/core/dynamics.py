@@ -68,6 +68,40 @@ def current_and_force(mc: np.ndarray, flux: float, gap: float) -> tuple[float, f
     return (i if flux >= 0.0 else -i), force
 
 
+@njit(cache=True)
+def flux_linkage(mc: np.ndarray, current: float, gap: float) -> float:
+    """Flux linkage [Wb] at magnetizing current ``current`` [A], gap [m]: eq (7) or (8)."""
+    if mc[0] == INVERSE_SQUARE:
+        return (mc[3] + 2.0 * mc[1] / (mc[2] + gap)) * current
+    lambda_s, c1, c2, c3 = mc[1], mc[2], mc[3], mc[4]
+    f = 2.0 * c1 / (c2 + gap) + c3
+    return np.copysign(lambda_s * -np.expm1(-abs(current) * f), current)
+
+
+@njit(cache=True)
+def current_for_force(mc: np.ndarray, force: float, gap: float) -> float:
+    """Magnetizing current [A] >= 0 that pulls ``force`` [N] at gap [m]: eq (4) inverted,
+    or eq (11) inverted by Newton on u = i f (saturating at the largest force)."""
+    if mc[0] == INVERSE_SQUARE:
+        return (mc[2] + gap) * np.sqrt(max(force, 0.0) / mc[1])
+    lambda_s, c1, c2, c3 = mc[1], mc[2], mc[3], mc[4]
+    d = c2 + gap
+    f, df = 2.0 * c1 / d + c3, 2.0 * c1 / (d * d)
+    r = min(max(force, 0.0) / (lambda_s * df / (f * f)), 1.0 - 1e-9)
+    u = np.sqrt(2.0 * r)
+    for _ in range(30):
+        e = np.exp(-u)
+        g = -np.expm1(-u) - u * e - r
+        dg = u * e
+        if dg <= 0.0:
+            break
+        step = g / dg
+        u = max(u - step, 0.5 * u)
+        if abs(step) < 1e-12 * max(u, 1e-12):
+            break
+    return u / f
+
+
 @njit(cache=True, inline='always')
 def _hunt_crossley(k: float, alpha: float, pen: float, rate: float) -> float:
     """Contact force k p (1 + alpha dp/dt) >= 0 [N] at penetration ``pen`` [m] > 0."""

@@ -10,7 +10,9 @@ Two models of the seed paper, chosen by name (``Magnet.model``):
 ``g`` is the air gap [m] (0 at the pole face), ``i`` the magnetizing current [A] (coil
 current plus the permanent-magnet bias), flux linkage in Wb. Forces are attraction
 magnitudes [N] toward the pole. The flux-to-(current, force) inversion the plant integrates
-with lives, compiled, in ``dynamics.current_and_force``; ``current_and_force`` here is it.
+with, and the flux and force-to-current laws the controllers call every period, live
+compiled in ``dynamics`` (``current_and_force``, ``flux_linkage``, ``current_for_force``);
+the methods of the same names here are them.
 """
 from __future__ import annotations
 
@@ -45,6 +47,16 @@ class _Common:
         """(current [A], force [N]) at flux linkage ``flux``: the plant's hot path."""
         return dynamics.current_and_force(self.constants, flux, gap)
 
+    def flux(self, current: float, gap: float) -> float:
+        """Flux linkage [Wb] at ``current``: eq (7) or (8), compiled (the controllers'
+        hot path)."""
+        return dynamics.flux_linkage(self.constants, current, gap)
+
+    def current_for_force(self, force: float, gap: float) -> float:
+        """Current [A] >= 0 for the attraction ``force`` [N] (eq (4) or (11) inverted),
+        compiled."""
+        return dynamics.current_for_force(self.constants, force, gap)
+
     def current(self, flux: float, gap: float) -> float:
         return self.current_and_force(flux, gap)[0]
 
@@ -69,15 +81,9 @@ class InverseSquareMagnet(_Common):
     def _l(self, gap: float) -> float:
         return self.l_leak + 2.0 * self.k_ka / (self.k_kb + gap)
 
-    def flux(self, current: float, gap: float) -> float:
-        return self._l(gap) * current
-
     def force(self, current: float, gap: float) -> float:
         d = self.k_kb + gap
         return self.k_ka * current * current / (d * d)  # eq (4)
-
-    def current_for_force(self, force: float, gap: float) -> float:
-        return (self.k_kb + gap) * math.sqrt(max(force, 0.0) / self.k_ka)
 
     def co_energy(self, current: float, gap: float) -> float:
         return 0.5 * self._l(gap) * current * current
@@ -98,32 +104,11 @@ class SaturatingMagnet(_Common):
         d = self.c2 + gap
         return 2.0 * self.c1 / d + self.c3, 2.0 * self.c1 / (d * d)
 
-    def flux(self, current: float, gap: float) -> float:
-        f, _ = self._f(gap)
-        return math.copysign(self.lambda_s * -math.expm1(-abs(current) * f), current)
-
     def force(self, current: float, gap: float) -> float:
         f, df = self._f(gap)
         u = abs(current) * f
         # eq (11): lambda_s f'/f^2 [1 - (1 + i f) e^(-i f)]; the paper prints (1 + i(x))
         return self.lambda_s * df / (f * f) * (-math.expm1(-u) - u * math.exp(-u))
-
-    def current_for_force(self, force: float, gap: float) -> float:
-        """Invert eq (11) by Newton on u = i f; saturates at the largest force."""
-        f, df = self._f(gap)
-        scale = self.lambda_s * df / (f * f)
-        r = min(max(force, 0.0) / scale, 1.0 - 1e-9)
-        u = math.sqrt(2.0 * r)
-        for _ in range(30):
-            g = -math.expm1(-u) - u * math.exp(-u) - r
-            dg = u * math.exp(-u)
-            if dg <= 0.0:
-                break
-            step = g / dg
-            u = max(u - step, 0.5 * u)
-            if abs(step) < 1e-12 * max(u, 1e-12):
-                break
-        return u / f
 
     def co_energy(self, current: float, gap: float) -> float:
         f, _ = self._f(gap)
