@@ -3,9 +3,11 @@
     python -m emva_ros.benchmark [--quick] [--json FILE]
 
 1. ping-pong ceiling: JointState out, Float64 back between two nodes in one process, with
-   the EventsExecutor (what the bench uses) and the SingleThreadedExecutor;
+   the EventsExecutor (what the bench uses; measured before each run of (2), median
+   reported) and the SingleThreadedExecutor;
 2. the bench in one process: lockstep, 10 kHz, logging on: real-time factor and control
-   steps/s (median of three runs), as a fraction of (1);
+   steps/s (median of three runs), each as a fraction of the ceiling measured just
+   before it (median);
 3. the same nodes as separate processes (as separate ``ros2 run`` commands);
 4. the plant core alone: compute per control period beside ``solve_ivp`` (DOP853,
    rtol 1e-10) per period;
@@ -246,14 +248,24 @@ def run(quick: bool) -> dict:
     res = {'machine': f'{platform.node()} {platform.processor() or platform.machine()}, '
                       f'{os.cpu_count()} cores, Python {platform.python_version()}',
            'date': time.strftime('%Y-%m-%d %H:%M')}
-    res['ping_pong'] = {'events_round_trips_per_s': ping_pong('events', trips),
+    # The ceiling moves with the machine's load from minute to minute, so each bench run
+    # is paired with a ping-pong measured just before it; the medians are reported.
+    runs = []
+    for _ in range(1 if quick else 3):
+        ceiling = ping_pong('events', trips)
+        b = bench_in_process(1 if quick else 25)  # 25 cycles = 1 s at 3000 rpm
+        b['ceiling_round_trips_per_s'] = ceiling
+        b['fraction_of_ping_pong'] = b['steps_per_s'] / ceiling
+        runs.append(b)
+    ceilings = sorted(b['ceiling_round_trips_per_s'] for b in runs)
+    res['ping_pong'] = {'events_round_trips_per_s': ceilings[len(ceilings) // 2],
+                        'events_runs': [b['ceiling_round_trips_per_s'] for b in runs],
                         'single_threaded_round_trips_per_s': ping_pong('single', trips // 4)}
-    runs = sorted((bench_in_process(1 if quick else 25) for _ in range(1 if quick else 3)),
-                  key=lambda b: b['steps_per_s'])  # 25 cycles = 1 s at 3000 rpm
-    res['bench'] = dict(runs[len(runs) // 2])  # the median run (these machines are noisy)
+    by_steps = sorted(runs, key=lambda b: b['steps_per_s'])
+    res['bench'] = dict(by_steps[len(runs) // 2])  # the median run (these machines are noisy)
     res['bench']['real_time_factor_runs'] = [b['real_time_factor'] for b in runs]
-    res['bench']['fraction_of_ping_pong'] = \
-        res['bench']['steps_per_s'] / res['ping_pong']['events_round_trips_per_s']
+    res['bench']['fraction_runs'] = [b['fraction_of_ping_pong'] for b in runs]
+    res['bench']['fraction_of_ping_pong'] = sorted(res['bench']['fraction_runs'])[len(runs) // 2]
     res['processes'] = bench_processes(2.0 if quick else 10.0)
     res['plant_core'] = plant_core(100 if quick else 1000)
     res['logger'] = logger_alone(2000 if quick else 50000)
@@ -266,13 +278,14 @@ def print_table(r: dict) -> None:
                                               'logger', 'memory'))
     rows = [
         ('ping-pong, EventsExecutor', f"{pp['events_round_trips_per_s']:.0f} round trips/s",
-         '1.00 (ceiling)'),
+         '1.00 (ceiling; median of ' + ', '.join(f'{x:.0f}' for x in pp['events_runs']) + ')'),
         ('ping-pong, SingleThreadedExecutor', f"{pp['single_threaded_round_trips_per_s']:.0f}"
          ' round trips/s',
          f"{pp['single_threaded_round_trips_per_s'] / pp['events_round_trips_per_s']:.2f}"),
         ('bench, one process, lockstep, logging', f"{b['steps_per_s']:.0f} steps/s, "
          f"RTF {b['real_time_factor']:.3f} (median)",
-         f"{b['fraction_of_ping_pong']:.2f} of ceiling; runs "
+         f"{b['fraction_of_ping_pong']:.2f} of ceiling (median of "
+         + ', '.join(f'{x:.2f}' for x in b['fraction_runs']) + '); RTF runs '
          + ', '.join(f'{x:.2f}' for x in b['real_time_factor_runs'])),
         ('bench, separate processes', f"{pr['steps_per_s']:.0f} steps/s, "
          f"RTF {pr['real_time_factor']:.3f}",
