@@ -219,7 +219,7 @@ class Bench:
             'bag': str(logger.bags[0]) if logger.bags else None,
             'bag_messages': logger.written, 'logger_errors': logger.errors,
             'published': self.sent(), 'recorded': dict(logger.written_by_topic),
-            'stale_commands': self.plant.stale_commands,
+            'stale_commands': self.plant.stale_commands, 'resends': self.plant.resends,
             'events': events, 'totals': totals,
         }
         (self.run_dir / 'summary.json').write_text(json.dumps(summary, indent=2))

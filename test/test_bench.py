@@ -212,3 +212,26 @@ def test_engine_speed_and_timing_change_live_with_a_ramp(tmp_path):
     assert ref.engine.rpm == pytest.approx(3400.0, abs=5.0)
     assert ref.engine.settings.close_deg == 250.0
     bench.finish(0.0, 0.0, False)
+
+
+def test_a_horizon_shorter_than_the_clock_period_never_stalls_the_loop(tmp_path):
+    """/clock every 5 ms, reference horizon 1 ms: the plant ticks /clock whenever the
+    trajectory runs out, so the loop does not wait for a re-send and the landings are the
+    default run's."""
+    import yaml
+
+    from emva_ros.core.params import resolve_config
+    nodes = yaml.safe_load(Path(resolve_config('nodes.yaml')).read_text())
+    nodes['plant']['ros__parameters']['clock_period'] = 5e-3
+    nodes['reference']['ros__parameters']['horizon'] = 1e-3
+    path = tmp_path / 'nodes.yaml'
+    path.write_text(yaml.safe_dump(nodes))
+    summary = make_bench(tmp_path, 'short', cycles=1, parameters=str(path)).run()
+    # one re-send at start-up (the first state goes out before the others have matched);
+    # without the early ticks the plant would stall, and re-send, every 1.1 ms
+    assert summary['resends'] <= 1
+    assert [e['kind'] for e in summary['events']] == ['opening', 'closing']
+    assert summary['totals']['max_landing_velocity_m_s'] <= 0.23
+    # in each 5 ms: the regular tick, then one each time 1 ms of trajectory + 1 period ran
+    # out (at 1.1, 2.2, 3.3 and 4.4 ms)
+    assert abs(summary['published']['/clock'] - 5 * summary['sim_time_s'] / 5e-3) <= 2

@@ -16,8 +16,9 @@ def points(start_ns: int, n: int, step_ns: int = 100_000) -> list[Joints]:
 
 def test_the_track_samples_and_holds_and_knows_what_it_covers():
     track = ReferenceTrack()
-    assert track.at(0) is None
+    assert track.at(0) is None and not track.ends_before(0)  # nothing yet: not run out
     track.replace(points(10 * MS, 11))
+    assert not track.ends_before(11 * MS) and track.ends_before(11 * MS + 1)
     assert track.at(10 * MS).position == (0.0,)
     assert track.at(10 * MS + 250_000).position == (2.0,)  # held between points
     assert track.at(11 * MS).position == (10.0,)
@@ -86,12 +87,3 @@ def test_each_clock_tick_gets_the_reference_over_the_horizon(reference_and_probe
     assert second[1001 * MS] == first[1001 * MS]  # the same sample, sent again
     held = stamped(tick(1001 * MS + 30_000))  # a tick between points: from the one before
     assert min(held) == 1001 * MS and max(held) == 1002 * MS + 100_000  # covers tick + 1 ms
-
-
-def test_a_gap_between_ticks_longer_than_the_horizon_extends_it(reference_and_probe):
-    """With /clock ticking every 5 ms, a 1 ms horizon would leave the loop waiting for
-    the reference: the node reaches as far as the longest gap it has seen."""
-    ref, tick = reference_and_probe
-    tick(1000 * MS)
-    late = stamped(tick(1005 * MS))
-    assert max(late) == 1010 * MS and len(late) == 51

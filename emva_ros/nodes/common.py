@@ -201,6 +201,10 @@ class ReferenceTrack:
         if points:
             self.points, self.stamps = points, [p.stamp_ns for p in points]
 
+    def ends_before(self, ns: int) -> bool:
+        """True if a trajectory has arrived and ends before ``ns`` (it ran out)."""
+        return bool(self.stamps) and self.stamps[-1] < ns
+
     def at(self, ns: int) -> Joints | None:
         """The reference at ``ns``, or None if the trajectory does not cover it."""
         stamps = self.stamps

@@ -90,6 +90,7 @@ class PlantNode(ParamNode):
         self.stop_cycle: int | None = None  # pause on reaching this engine cycle
         self.done = Future()
         self.stale_commands = 0
+        self.resends = 0
         self.rejected_commands = 0
         self.events: list[dict] = []
         self.pub_clock = self.publisher(Clock, topics.CLOCK, LOOP_QOS)
@@ -259,10 +260,13 @@ class PlantNode(ParamNode):
             time.sleep(ahead)
 
     def publish(self, s: Signals | None = None, resend: bool = False) -> None:
-        """Publish /clock (when due, or re-sending), the state and (optionally) the forces
-        of t_k."""
+        """Publish /clock (when due, re-sending or out of reference), the state and
+        (optionally) the forces of t_k."""
         ns = self.now_ns
-        if ns >= self._next_clock_ns or resend:  # first period at or after each clock_period
+        # first period at or after each clock_period; re-sends; and whenever the reference
+        # trajectory ends before t_k (a horizon shorter than clock_period): the tick is what
+        # makes the reference publish, so the loop never waits for a re-send
+        if ns >= self._next_clock_ns or resend or self.references.ends_before(ns):
             clock = Clock()
             set_stamp(clock.clock, ns)
             self.pub_clock.publish(clock)
@@ -292,6 +296,7 @@ class PlantNode(ParamNode):
     def resend(self) -> None:
         """Lockstep: nothing arrived for a while (start-up, lost message): re-send t_k."""
         if not self.paused and time.monotonic() - self._last_publish >= self.value('resend_period'):
+            self.resends += 1
             self.publish(resend=True)
 
     def close(self) -> None:

@@ -56,8 +56,8 @@ class ReferenceNode(ParamNode):
               Param('sample_period', 1e-4, 'time between trajectory points (the plant\'s '
                     'control_period)', 's', 1e-5, 1e-2, read_only=True),
               Param('horizon', 1e-3, 'how far each trajectory reaches beyond its /clock '
-                    'tick (at least the plant\'s clock_period; a longer gap between ticks '
-                    'extends it)', 's', 1e-5, 1.0)) + LIVE
+                    'tick (if shorter than the plant\'s clock_period, the plant ticks early '
+                    'when a trajectory runs out)', 's', 1e-5, 1.0)) + LIVE
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('reference', **kwargs)
@@ -67,8 +67,6 @@ class ReferenceNode(ParamNode):
                                                      if p.name in names})
         self.engine: EngineReference | None = None
         self.samples: deque[tuple[int, ReferenceSample]] = deque()  # computed, from the present on
-        self.last_tick: int | None = None
-        self.longest_gap = 0  # between /clock ticks [ns]
         self.period_ns = seconds_to_ns(self.value('sample_period'))
         self.encoder = JointTrajectoryEncoder(topics.REFERENCE_NAMES)
         self.pub = self.publisher(JointTrajectory, topics.REFERENCE, LOOP_QOS)
@@ -94,11 +92,8 @@ class ReferenceNode(ParamNode):
             self.engine = EngineReference(self.settings, self.value('start_crank_deg'),
                                           ns * 1e-9)
             self.samples.append((ns, self.engine.sample()))
-        if self.last_tick is not None and ns - self.last_tick > self.longest_gap:
-            self.longest_gap = ns - self.last_tick
-        self.last_tick = max(ns, self.last_tick or ns)
         samples = self.samples
-        reach = ns + max(seconds_to_ns(self.value('horizon')), self.longest_gap)
+        reach = ns + seconds_to_ns(self.value('horizon'))
         while samples[-1][0] < reach:
             samples.append((samples[-1][0] + self.period_ns,
                             self.engine.step(self.period_ns * 1e-9)))
