@@ -2,9 +2,10 @@
 
 Lockstep: at each control period t_k the plant publishes emva/state stamped t_k (and /clock
 every ``clock_period``), then waits for emva/command stamped t_k (and, when a reference
-publisher exists, for an emva/reference trajectory that covers t_k) before it advances. Free-running: a wall timer advances one period at a time
-and the latest command acts when it arrives. The real-time factor paces simulated time
-against wall time (0: as fast as possible, lockstep only).
+publisher exists, for an emva/reference trajectory that covers t_k) before it advances.
+Free-running: a wall timer advances one period at a time and the latest command acts when
+it arrives. The real-time factor paces simulated time against wall time (0: as fast as
+possible, lockstep only).
 """
 from __future__ import annotations
 
