@@ -214,19 +214,43 @@ def test_engine_speed_and_timing_change_live_with_a_ramp(tmp_path):
     bench.finish(0.0, 0.0, False)
 
 
-def test_a_horizon_shorter_than_the_clock_period_never_stalls_the_loop(tmp_path):
-    """/clock every 5 ms, reference horizon 1 ms: the plant ticks /clock whenever the
-    trajectory runs out, so the loop does not wait for a re-send and the landings are the
-    default run's."""
+def nodes_file(tmp_path: Path, **changes: dict) -> str:
+    """config/nodes.yaml with ``changes`` (node name -> parameters) applied."""
     import yaml
 
     from emva_ros.core.params import resolve_config
     nodes = yaml.safe_load(Path(resolve_config('nodes.yaml')).read_text())
-    nodes['plant']['ros__parameters']['clock_period'] = 5e-3
-    nodes['reference']['ros__parameters']['horizon'] = 1e-3
+    for node, params in changes.items():
+        nodes[node]['ros__parameters'].update(params)
     path = tmp_path / 'nodes.yaml'
     path.write_text(yaml.safe_dump(nodes))
-    summary = make_bench(tmp_path, 'short', cycles=1, parameters=str(path)).run()
+    return str(path)
+
+
+def test_a_free_running_plant_samples_the_reference_trajectory(tmp_path):
+    """lockstep false: the plant steps on its wall timer (5x slow motion) and takes the
+    reference at each period from the trajectory: the valve events are detected and the
+    catches made."""
+    params = nodes_file(tmp_path, plant={'lockstep': False, 'real_time_factor': 0.2})
+    bench = make_bench(tmp_path, 'free', cycles=1, parameters=params)
+    plant = bench.plant
+    plant.stop_cycle = 1
+    end = time.monotonic() + 30  # 40 ms simulated take 0.2 s of wall time
+    while not plant.done.done() and time.monotonic() < end:
+        bench.executor.spin_once(timeout_sec=0.05)
+    summary = bench.finish(0.0, 0.0, False)
+    assert plant.done.done(), 'the plant never saw the reference reach the next cycle'
+    assert [e['kind'] for e in summary['events']] == ['opening', 'closing']
+    assert summary['totals']['missed_catches'] == 0
+    assert not plant.watchdog_tripped
+
+
+def test_a_horizon_shorter_than_the_clock_period_never_stalls_the_loop(tmp_path):
+    """/clock every 5 ms, reference horizon 1 ms: the plant ticks /clock whenever the
+    trajectory runs out, so the loop does not wait for a re-send and the landings are the
+    default run's."""
+    params = nodes_file(tmp_path, plant={'clock_period': 5e-3}, reference={'horizon': 1e-3})
+    summary = make_bench(tmp_path, 'short', cycles=1, parameters=params).run()
     # one re-send at start-up (the first state goes out before the others have matched);
     # without the early ticks the plant would stall, and re-send, every 1.1 ms
     assert summary['resends'] <= 1
