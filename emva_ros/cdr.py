@@ -26,6 +26,7 @@ import struct
 from typing import NamedTuple, Sequence
 
 _LE = b'\x00\x01\x00\x00'  # CDR little-endian, no options
+_LE_ID = _LE[:2]  # its representation identifier
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 
@@ -87,7 +88,7 @@ def _arrays_format(o: int, sizes: Sequence[int]) -> tuple[str, int]:
 
 
 def _check_little_endian(data: bytes) -> None:
-    if data[:2] != _LE[:2]:
+    if data[:2] != _LE_ID:
         raise ValueError(f'not a little-endian CDR message: header {bytes(data[:4])!r}')
 
 
@@ -114,35 +115,51 @@ def decode_joint_state(data: bytes) -> Joints:
     return _decode_general(data)[0]
 
 
-class JointStateDecoder:
-    """``decode_joint_state`` for one topic: after the first message, messages with the
-    same frame_id, names and array sizes are read with one ``struct`` call."""
+class _LearnedLayout:
+    """A topic's decoder that learns the layout of its messages: once a message has been
+    read the general way, messages with the same bytes between stamp and arrays (frame_id,
+    names) are read with one precompiled ``struct`` (subclasses check the counts in it)."""
 
     def __init__(self) -> None:
         self._prefix = b''  # frame_id and names as sent, from offset 12
         self._layout: struct.Struct | None = None
-        self._sizes = (0, 0, 0)
         self.layouts_learned = 0  # general-path decodes (a new layout each)
 
-    def __call__(self, data: bytes) -> Joints:
+    def _values(self, data: bytes) -> tuple | None:
+        """The learned struct's values (sec, nsec, ...) of ``data``, or None if its
+        prefix differs or it is too short."""
         layout = self._layout
-        if (layout is not None and data[:2] == b'\x00\x01' and data.startswith(self._prefix, 12)
+        if (layout is not None and data[:2] == _LE_ID and data.startswith(self._prefix, 12)
                 and len(data) >= layout.size + 4):
-            v = layout.unpack_from(data, 4)  # sec, nsec, n1, doubles, n2, doubles, n3, ...
+            return layout.unpack_from(data, 4)
+        return None
+
+    def _learn(self, data: bytes, start: int, fmt: str) -> None:
+        """Remember the prefix up to ``start`` and ``fmt``, the format from there on."""
+        self.layouts_learned += 1
+        self._prefix = bytes(data[12:start])
+        self._layout = struct.Struct(f'<iI{start - 12}x' + fmt)
+
+
+class JointStateDecoder(_LearnedLayout):
+    """``decode_joint_state`` for one topic: after the first message, messages with the
+    same frame_id, names and array sizes are read with one ``struct`` call."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._sizes = (0, 0, 0)
+
+    def __call__(self, data: bytes) -> Joints:
+        v = self._values(data)  # sec, nsec, n1, doubles, n2, doubles, n3, doubles
+        if v is not None:
             n1, n2, _ = self._sizes
             i2, i3 = 3 + n1, 4 + n1 + n2
             if (v[2], v[i2], v[i3]) == self._sizes:
                 return Joints(v[0] * 1_000_000_000 + v[1], v[3:i2], v[i2 + 1:i3], v[i3 + 1:])
         joints, start = _decode_general(data)
-        self._learn(data, start, joints)
-        return joints
-
-    def _learn(self, data: bytes, start: int, joints: Joints) -> None:
-        self.layouts_learned += 1
-        self._prefix = bytes(data[12:start])
         self._sizes = tuple(len(a) for a in joints[1:])
-        fmt, _ = _arrays_format(start, self._sizes)
-        self._layout = struct.Struct(f'<iI{start - 12}x' + fmt)
+        self._learn(data, start, _arrays_format(start, self._sizes)[0])
+        return joints
 
 
 def _string(s: str, o: int) -> tuple[bytes, int]:
@@ -228,30 +245,25 @@ class JointTrajectoryEncoder:
         return layout.pack(*args)
 
 
-class JointTrajectoryDecoder:
+class JointTrajectoryDecoder(_LearnedLayout):
     """The points of a serialized JointTrajectory, each stamped with the trajectory's
     stamp plus its time_from_start [ns] (accelerations are dropped, effort kept). Learns a
     topic's layout like ``JointStateDecoder``."""
 
     def __init__(self) -> None:
-        self._prefix = b''
-        self._layout: struct.Struct | None = None
+        super().__init__()
         self._shapes: tuple = ()
-        self.layouts_learned = 0
 
     def __call__(self, data: bytes) -> list[Joints]:
-        layout = self._layout
-        if (layout is not None and data[:2] == b'\x00\x01' and data.startswith(self._prefix, 12)
-                and len(data) >= layout.size + 4):
-            points = self._read(layout.unpack_from(data, 4))
+        v = self._values(data)
+        if v is not None:
+            points = self._read(v)
             if points is not None:
                 return points
         points, start = _decode_trajectory(data)
-        self.layouts_learned += 1
-        self._prefix = bytes(data[12:start])
         self._shapes = tuple((len(p.position), len(p.velocity), a, len(p.effort))
                              for p, a in points)
-        self._layout = struct.Struct(f'<iI{start - 12}x' + _points_format(start, self._shapes))
+        self._learn(data, start, _points_format(start, self._shapes))
         return [p for p, _ in points]
 
     def _read(self, v: tuple) -> list[Joints] | None:
