@@ -88,10 +88,7 @@ class LoggerNode(ParamNode):
         self.get_logger().info(f'recording to {path}')
 
     def stop(self) -> None:
-        early, self.early = self.early, []
-        for topic, raw in early:  # no simulated time ever came: keep them, at 0
-            if self.bag is not None:
-                self.record(topic, 0, raw)
+        self.release_early(0)  # no simulated time ever came: keep them, at 0
         if self.bag is not None:
             try:
                 path = self.bag.close()
@@ -151,9 +148,7 @@ class LoggerNode(ParamNode):
                 if t > self.newest:
                     self.newest = t
                     if self.early:  # now the simulated time is known
-                        early, self.early = self.early, []
-                        for topic, raw in early:
-                            self.record(topic, t, raw)
+                        self.release_early(t)
             else:  # max(clock, newest): newest alone if it follows the recorded /clock
                 t = self.newest if self.newest_has_clock else \
                     max(clock.now().nanoseconds, self.newest)
@@ -162,6 +157,13 @@ class LoggerNode(ParamNode):
                     return
             self.record(name, t, data)
         return write
+
+    def release_early(self, t: int) -> None:
+        """Write the unstamped messages held for want of a simulated time, at ``t``."""
+        early, self.early = self.early, []
+        for topic, raw in early:
+            if self.bag is not None:  # a failed write stops recording
+                self.record(topic, t, raw)
 
     def record(self, topic: str, t: int, data: bytes) -> None:
         """Write one message into the bag; a failing disk stops recording, reported."""
