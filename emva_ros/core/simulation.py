@@ -52,7 +52,8 @@ class Simulation:
         self.trace.impacts.extend(impacts)
         self.reference.step(pl.period)
         s = pl.signals(cylinder_pressure=ref.cylinder_pressure)
-        self.trace.events.extend(self.detector.update(sample(pl, s, ref), impacts))
+        smp = sample(pl, s, ref.crank_deg, ref.rpm, ref.cycle, ref.valve_open, ref.lift)
+        self.trace.events.extend(self.detector.update(smp, impacts))
         self.trace.rows.append((pl.t, s.x_a, s.x_v, s.v_a, s.v_v, s.lift, s.current_upper,
                                 s.current_lower, *pl.applied, s.force_upper, s.force_lower,
                                 ref.crank_deg, ref.lift, ref.valve_open, ref.cylinder_pressure,
@@ -66,9 +67,11 @@ class Simulation:
         return self.trace
 
 
-def sample(plant: Plant, s, ref) -> Sample:
-    """The event detector's sample from plant signals ``s`` and reference ``ref``."""
+def sample(plant: Plant, s, crank_deg: float, rpm: float, cycle: int, valve_open: bool,
+           lift_ref: float) -> Sample:
+    """The event detector's sample from plant signals ``s`` and the reference's values
+    (crank deg, rpm, cycle, open command, reference lift [m])."""
     y = plant.y
-    return Sample(plant.t, ref.crank_deg, ref.rpm, ref.cycle, ref.valve_open, s.lift, ref.lift,
+    return Sample(plant.t, crank_deg, rpm, cycle, valve_open, s.lift, lift_ref,
                   s.gap_upper, s.gap_lower, s.current_upper, s.current_lower,
                   sum(plant.energy), y[8] + y[9])

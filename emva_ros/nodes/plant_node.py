@@ -21,10 +21,11 @@ from std_msgs.msg import Float64MultiArray, String
 from emva_ros import topics
 from emva_ros.cdr import Float64ArrayEncoder, Joints, JointStateEncoder
 from emva_ros.core.controller import ControllerSettings
-from emva_ros.core.events import EventDetector, Sample
+from emva_ros.core.events import EventDetector
 from emva_ros.core.faults import Faults, Sensor
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.plant import Plant, Signals
+from emva_ros.core.simulation import sample
 from emva_ros.nodes.common import (EVENT_QOS, LOOP_QOS, Param, ParamNode, PublisherPresence,
                                    ReferenceTrack, json_msg, run, seconds_to_ns, set_stamp,
                                    wall_timer)
@@ -237,13 +238,10 @@ class PlantNode(ParamNode):
         self.publish(s)
 
     def detect(self, ref: Joints, impacts: list, s: Signals) -> None:
-        y = self.plant.y
-        sample = Sample(self.plant.t, math.degrees(ref.position[0]),
-                        ref.velocity[0] * 30.0 / math.pi,  # rad/s -> rpm
-                        int(ref.position[4]), ref.position[3] > 0.5, s.lift, ref.position[1],
-                        s.gap_upper, s.gap_lower, s.current_upper, s.current_lower,
-                        sum(self.plant.energy), y[8] + y[9])
-        for ev in self.detector.update(sample, impacts):
+        smp = sample(self.plant, s, math.degrees(ref.position[0]),
+                     ref.velocity[0] * 30.0 / math.pi,  # rad/s -> rpm
+                     int(ref.position[4]), ref.position[3] > 0.5, ref.position[1])
+        for ev in self.detector.update(smp, impacts):
             self.publish_event(ev)
 
     def publish_event(self, ev) -> None:
