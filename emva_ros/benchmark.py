@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from statistics import median_high
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(101, 200)))
@@ -257,15 +258,16 @@ def run(quick: bool) -> dict:
         b['ceiling_round_trips_per_s'] = ceiling
         b['fraction_of_ping_pong'] = b['steps_per_s'] / ceiling
         runs.append(b)
-    ceilings = sorted(b['ceiling_round_trips_per_s'] for b in runs)
-    res['ping_pong'] = {'events_round_trips_per_s': ceilings[len(ceilings) // 2],
-                        'events_runs': [b['ceiling_round_trips_per_s'] for b in runs],
+    ceilings = [b['ceiling_round_trips_per_s'] for b in runs]
+    fractions = [b['fraction_of_ping_pong'] for b in runs]
+    res['ping_pong'] = {'events_round_trips_per_s': median_high(ceilings),
+                        'events_runs': ceilings,
                         'single_threaded_round_trips_per_s': ping_pong('single', trips // 4)}
     by_steps = sorted(runs, key=lambda b: b['steps_per_s'])
     res['bench'] = dict(by_steps[len(runs) // 2])  # the median run (these machines are noisy)
     res['bench']['real_time_factor_runs'] = [b['real_time_factor'] for b in runs]
-    res['bench']['fraction_runs'] = [b['fraction_of_ping_pong'] for b in runs]
-    res['bench']['fraction_of_ping_pong'] = sorted(res['bench']['fraction_runs'])[len(runs) // 2]
+    res['bench']['fraction_runs'] = fractions
+    res['bench']['fraction_of_ping_pong'] = median_high(fractions)
     res['processes'] = bench_processes(2.0 if quick else 10.0)
     res['plant_core'] = plant_core(100 if quick else 1000)
     res['logger'] = logger_alone(2000 if quick else 50000)
