@@ -11,6 +11,7 @@ EXECUTABLES = {
     'logger': 'emva_ros.nodes.logger_node:main',
     'bench': 'emva_ros.tools.bench:main',
     'report': 'emva_ros.tools.report:main',
+    'sweep': 'emva_ros.tools.sweep:main',
 }
 
 setup(
@@ -21,6 +22,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/config/studies', glob('config/studies/*.yaml')),
         (f'share/{PACKAGE}/msg_docs', glob('msg_docs/*.md')),
     ],
     install_requires=['setuptools'],
