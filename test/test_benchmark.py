@@ -21,3 +21,5 @@ def test_benchmark_quick_run(tmp_path):
     assert r['plant_core']['plant_us_per_period'] > 0
     assert r['logger']['lost'] == 0 and r['logger']['recorded'] == r['logger']['sent']
     assert 'growth_mb' in r['memory']
+    assert r['sweep']['points_per_s_1'] > 0 and r['sweep']['points_per_s_2'] > 0
+    assert r['sweep']['worker_rss_mb_2'] > 0 and r['sweep']['bench_vs_point'] > 0

@@ -244,6 +244,50 @@ def memory(cycles: int) -> dict:
             'cycles_long': 10 * cycles}
 
 
+def sweep_scaling(points: int, cycles: int, repeats: int) -> dict:
+    """Study points per second on warmed LocalClusters of 1 and of 2 workers (the same
+    points, the two clusters' runs alternating ``repeats`` times; medians), memory per
+    worker, and one point's cost against a bench run of its cycles."""
+    from distributed import Client
+
+    from emva_ros.study.runner import Journal, local_cluster, run_study
+    from emva_ros.study.spec import parse_study
+    body = {'cycles': cycles, 'grid': {'controller': ['pid', 'lqr'],
+                                       'actuator_seed': {'range': [-1, points // 2 - 1]}}}
+    study = parse_study(body)
+    out: dict = {'points': study.size(), 'cycles': cycles}
+    clusters = {n: local_cluster(n) for n in (1, 2)}
+    try:
+        for n, cluster in clusters.items():  # imports, plans and numba caches per worker
+            warm = parse_study({**body, 'cycles': 1, 'grid': {
+                'controller': ['pid', 'lqr'], 'actuator_seed': [-1] * n}})
+            run_study(warm, Path(tempfile.mkdtemp()), cluster.scheduler_address)
+        rates: dict[int, list[float]] = {1: [], 2: []}
+        walls: dict[int, list[float]] = {1: [], 2: []}
+        for _ in range(repeats):
+            for n, cluster in clusters.items():
+                folder = Path(tempfile.mkdtemp())
+                t0 = time.perf_counter()
+                run_study(study, folder, cluster.scheduler_address)
+                rates[n].append(study.size() / (time.perf_counter() - t0))
+                walls[n] += [r['wall_s'] for r in Journal(folder).rows().values()]
+        for n, cluster in clusters.items():
+            with Client(cluster) as client:
+                rss = client.run(lambda: __import__('psutil').Process().memory_info().rss)
+            out[f'points_per_s_{n}'] = median_high(rates[n])
+            out[f'points_per_s_{n}_runs'] = rates[n]
+            out[f'worker_rss_mb_{n}'] = max(rss.values()) / 2**20
+            out[f'point_wall_s_{n}'] = median_high(walls[n])
+    finally:
+        for cluster in clusters.values():
+            cluster.close()
+    out['speedup_2_vs_1'] = out['points_per_s_2'] / out['points_per_s_1']
+    out['point_wall_s'] = median_high(walls[1] + walls[2])
+    out['bench_wall_s'] = bench_in_process(cycles)['wall_time_s']
+    out['bench_vs_point'] = out['bench_wall_s'] / out['point_wall_s']
+    return out
+
+
 def run(quick: bool) -> dict:
     trips = 2000 if quick else 20000
     res = {'machine': f'{platform.node()} {platform.processor() or platform.machine()}, '
@@ -272,12 +316,13 @@ def run(quick: bool) -> dict:
     res['plant_core'] = plant_core(100 if quick else 1000)
     res['logger'] = logger_alone(2000 if quick else 50000)
     res['memory'] = memory(1 if quick else 5)
+    res['sweep'] = sweep_scaling(8 if quick else 40, 1 if quick else 5, 1 if quick else 3)
     return res
 
 
 def print_table(r: dict) -> None:
-    pp, b, pr, pc, lg, mem = (r[k] for k in ('ping_pong', 'bench', 'processes', 'plant_core',
-                                              'logger', 'memory'))
+    pp, b, pr, pc, lg, mem, sw = (r[k] for k in ('ping_pong', 'bench', 'processes',
+                                                  'plant_core', 'logger', 'memory', 'sweep'))
     rows = [
         ('ping-pong, EventsExecutor', f"{pp['events_round_trips_per_s']:.0f} round trips/s",
          '1.00 (ceiling; median of ' + ', '.join(f'{x:.0f}' for x in pp['events_runs']) + ')'),
@@ -297,6 +342,17 @@ def print_table(r: dict) -> None:
         ('logger alone', f"{lg['messages_per_s']:.0f} msg/s", f"{lg['lost']} lost of {lg['sent']}"),
         ('bench peak memory', f"{mem['peak_rss_mb_short']:.0f} MB ({mem['cycles_short']} cycles)",
          f"{mem['growth_mb']:+.1f} MB at {mem['cycles_long']} cycles"),
+        ('sweep, LocalCluster, 1 worker', f"{sw['points_per_s_1']:.2f} points/s "
+         f"({sw['cycles']} cycles each)", f"1.00 (baseline); worker {sw['worker_rss_mb_1']:.0f}"
+         ' MB'),
+        ('sweep, LocalCluster, 2 workers', f"{sw['points_per_s_2']:.2f} points/s",
+         f"{sw['speedup_2_vs_1']:.2f}x of 1 worker (medians of runs "
+         + ', '.join(f'{x:.2f}' for x in sw['points_per_s_2_runs']) + ' vs '
+         + ', '.join(f'{x:.2f}' for x in sw['points_per_s_1_runs'])
+         + f"); worker {sw['worker_rss_mb_2']:.0f} MB; "
+         f"a point {sw['point_wall_s_2']:.3f} s"),
+        ('study point vs bench run, same cycles', f"{sw['point_wall_s']:.2f} s vs "
+         f"{sw['bench_wall_s']:.2f} s", f"a bench run costs {sw['bench_vs_point']:.1f} points"),
     ]
     print(f"{r['machine']}, {r['date']}")
     for name, value, ratio in rows:
