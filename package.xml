@@ -21,6 +21,11 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-pyarrow-pip</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- not in rosdep's base keys: installed with pip (requirements.txt) -->
   <exec_depend>python3-control-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>

@@ -184,3 +184,23 @@ def test_a_swap_back_resumes_the_learned_state(paper):
     assert ctl.law is learned
     assert learned.state()['slowdown_opening_m_s'] == state['slowdown_opening_m_s']
     assert learned.flights[1] >= state['flights_opening']
+
+
+def test_the_timing_check_uses_the_laws_own_flights(paper):
+    """The default event (50 % points 220 deg apart) fits the free flight at 6000 rpm but
+    not the soft-landing plans: their opening lands ~4.9 ms after its 50 % point. The
+    controller's check says so, naming close_deg; at 3000 rpm every law fits."""
+    from emva_ros.core.actuator import describe
+    from emva_ros.core.reference import EngineSettings, for_actuator, timing_problem
+    engine = for_actuator(EngineSettings(), describe(paper))
+    assert timing_problem(engine, describe(paper), 6000.0) is None  # free flight fits
+    for law in ('open_loop', 'pid'):
+        ctl = ValveController(paper, law=law)
+        assert ctl.timing_problem(engine, 3000.0) is None
+        why = ctl.timing_problem(engine, 6000.0)
+        assert why is not None and why.startswith('close_deg: at 6000 rpm')
+        t = ctl.law.times(1)
+        assert 0.0 < t.motion < t.lead < t.landing <= ctl.settings.catch_timeout
+    plan = ValveController(paper, law='pid').law.times(1)
+    free = ValveController(paper, law='open_loop').law.times(1)
+    assert plan.landing - plan.lead > free.landing - free.lead  # the soft approach is slow

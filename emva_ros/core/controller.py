@@ -28,7 +28,8 @@ from emva_ros.core.events import TURN_BACK
 from emva_ros.core.laws import LAW_CLASSES, FlightLaw
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
-from emva_ros.core.reference import CYCLE_DEG, ReferenceSample, in_window
+from emva_ros.core.reference import (CYCLE_DEG, EngineSettings, ReferenceSample, in_window,
+                                     timing_problem)
 from emva_ros.core.settings import Spec
 
 __all__ = ['CONTROLLER_TYPE', 'LAWS', 'PAPER_LQR_GAIN', 'PAPER_PID_GAIN', 'ControllerSettings',
@@ -140,6 +141,12 @@ class ValveController:
         vu = self._flux_voltage(iu, gu, m.current_upper, m.flux_upper)
         vl = self._flux_voltage(il, gl, m.current_lower, m.flux_lower)
         return vu, vl
+
+    def timing_problem(self, engine: EngineSettings, rpm: float) -> str | None:
+        """Why the active law cannot meet the engine's valve timing at ``rpm`` with the
+        flights it plans on the model (``reference.timing_problem``), or None."""
+        return timing_problem(engine, self.actuator, rpm, opening=self.law.times(1),
+                              closing=self.law.times(-1))
 
     def lead_deg(self, direction: int, rpm: float) -> float:
         """Crank degrees by which a transition is released before its requested angle."""

@@ -6,13 +6,16 @@ Directions: ``d = +1`` for an opening (toward the lower face), ``-1`` for a clos
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from emva_ros.core.actuator import Actuator
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
 from emva_ros.core.plant import Plant
 from emva_ros.core.settings import setting, validate
+
+if TYPE_CHECKING:
+    from emva_ros.core.reference import FlightTimes
 
 PAPER_PID_GAIN = (38020.0, 520.0, 7.85)  # eq (28), printed: K_p, K_I, K_D
 PAPER_LQR_GAIN = (5230.0, 6380.0, 874.2, 829.0)  # section 5, printed
@@ -218,9 +221,14 @@ class FlightLaw:
         """Catching-coil current [A] >= 0."""
         raise NotImplementedError
 
+    def times(self, direction: int) -> 'FlightTimes':
+        """Predicted times [s] from the release command to the armature's motion, 50 %
+        lift and landing (on the model)."""
+        raise NotImplementedError
+
     def lead(self, direction: int) -> float:
         """Predicted delay [s] from the release command to 50 % lift (on the model)."""
-        raise NotImplementedError
+        return self.times(direction).lead
 
     def flux_current(self, flux: float, gap: float) -> float:
         """Coil current [A] that carries flux linkage ``flux`` at ``gap`` (capped)."""

@@ -39,20 +39,30 @@ from emva_ros.core.flight import (PAPER_LQR_GAIN, ControllerSettings, Flight,
                                   FlightLaw, Measurement, ValveGeometry, measure)
 from emva_ros.core.params import PlantParams
 from emva_ros.core.plan import MOTION, FlightPlan, Row, model_flight
+from emva_ros.core.reference import FlightTimes
 
 
 @functools.lru_cache(maxsize=64)
-def open_loop_lead(p: PlantParams, s: ControllerSettings, period: float,
-                   direction: int) -> float:
-    """Fly the open loop once on the model and time its release to 50 % lift [s]."""
+def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
+                    direction: int) -> FlightTimes:
+    """Fly the open loop once on the model: its motion, 50 % lift and landing times [s]
+    after the release command (the catch timeout where it does not get there)."""
     plant, ctl = model_flight(p, s, OpenLoopLaw(p, s, period), period, direction)
     geo = ValveGeometry(p)
+    target = 'lower_pole' if direction > 0 else 'upper_pole'
+    x0, motion, t50 = plant.y[0], None, None
     for k in range(int(round(s.catch_timeout / period))):
-        plant.step(*ctl.step(measure(plant), direction > 0))
+        impacts = plant.step(*ctl.step(measure(plant), direction > 0))
+        t = (k + 1) * period
+        if motion is None and direction * (plant.y[0] - x0) >= MOTION:
+            motion = t
         lift = geo.lift_of(plant.y[1])
-        if (lift if direction > 0 else 1.0 - lift) >= 0.5:
-            return (k + 1) * period
-    return s.catch_timeout
+        if t50 is None and (lift if direction > 0 else 1.0 - lift) >= 0.5:
+            t50 = t
+        if any(i.surface == target for i in impacts):
+            return FlightTimes(motion or t, t50 or t, t)
+    end = s.catch_timeout
+    return FlightTimes(motion or end, t50 or end, end)
 
 
 class OpenLoopLaw(FlightLaw):
@@ -62,10 +72,10 @@ class OpenLoopLaw(FlightLaw):
 
     def prepare(self) -> None:
         """Fly both directions on the model once for the predicted leads."""
-        self.leads = {d: open_loop_lead(self.p, self.s, self.period, d) for d in (1, -1)}
+        self.flights = {d: open_loop_times(self.p, self.s, self.period, d) for d in (1, -1)}
 
-    def lead(self, direction: int) -> float:
-        return self.leads[direction]
+    def times(self, direction: int) -> FlightTimes:
+        return self.flights[direction]
 
     def demand(self, m: Measurement, flight: Flight) -> float:
         return self.s.catch_current if m.t - flight.t0 >= self.s.catch_delay else 0.0
@@ -93,8 +103,9 @@ class PlanLaw(FlightLaw):
             self.plans[direction] = FlightPlan(self.p, direction, self.s, self.period)
         return self.plans[direction]
 
-    def lead(self, direction: int) -> float:
-        return self.plan(direction).lead
+    def times(self, direction: int) -> FlightTimes:
+        plan = self.plan(direction)
+        return FlightTimes(plan.motion_time, plan.lead, plan.duration)
 
     def start(self, flight: Flight) -> None:
         self.x_start: float | None = None
@@ -311,8 +322,9 @@ class LearningLaw(LqrLaw):
         self.resets = 0
         self.good = {d: (0.0, 0.0) for d in (1, -1)}
 
-    def lead(self, direction: int) -> float:
-        return super().lead(direction) + self.advance[direction]
+    def times(self, direction: int) -> FlightTimes:
+        a = self.advance[direction]  # released earlier by the learned advance
+        return FlightTimes(*(t + a for t in super().times(direction)))
 
     def adopt(self, old: FlightLaw) -> None:
         if isinstance(old, LearningLaw):

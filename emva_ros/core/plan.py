@@ -25,6 +25,7 @@ from emva_ros.core.flight import ControllerSettings, FlightLaw, ValveGeometry, m
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
 from emva_ros.core.plant import Plant
+from emva_ros.core.reference import FlightTimes
 
 if TYPE_CHECKING:
     from emva_ros.core.controller import ValveController
@@ -122,8 +123,8 @@ class _ProfileFlight(FlightLaw):
     def capture_gap(self) -> float:
         return 0.0  # hold from contact on
 
-    def lead(self, direction: int) -> float:
-        return 0.0
+    def times(self, direction: int) -> FlightTimes:
+        return FlightTimes(0.0, 0.0, 0.0)  # flown on its own clock: nothing to advance
 
 
 def model_flight(p: PlantParams, s: ControllerSettings, law: FlightLaw, period: float,

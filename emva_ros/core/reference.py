@@ -113,32 +113,58 @@ def for_actuator(s: EngineSettings, act: 'Actuator') -> EngineSettings:
     return replace(s, lift=act.lift, transition_time=s.transition_time or act.half_period)
 
 
-def timing_problem(s: EngineSettings, act: 'Actuator', rpm: float) -> str | None:
-    """Why the valve timing of ``s`` cannot be met at ``rpm`` by the actuator ``act``
-    ('name: reason', naming a parameter), or None.
+class FlightTimes(NamedTuple):
+    """When a transition happens after its release command [s]."""
 
-    The actuator needs half its free half-period from a transition's start to its 50 %
-    point and as long again to its end; between the opening's landing and the closing's
-    release it rests ``min_dwell``, and the release itself takes ``act.release_time``.
+    motion: float  # the armature starts to move (the release's flux has decayed)
+    lead: float  # 50 % lift
+    landing: float  # the armature lands on the target face
+
+
+def free_flight(act: 'Actuator') -> FlightTimes:
+    """A spring-driven transition: the release, then the free half-period."""
+    return FlightTimes(act.release_time, act.release_time + 0.5 * act.half_period,
+                       act.release_time + act.half_period)
+
+
+def timing_problem(s: EngineSettings, act: 'Actuator', rpm: float,
+                   opening: FlightTimes | None = None,
+                   closing: FlightTimes | None = None) -> str | None:
+    """Why the valve timing of ``s`` cannot be met at ``rpm`` ('name: reason', naming a
+    parameter), or None; by the flights ``opening`` and ``closing`` (a controller's, on
+    its model) or, without them, by the actuator's free flight.
+
+    The valve leaves its seat ``lead - motion`` before the opening's 50 % point (not before
+    ``earliest_lift_deg``); it is seated ``landing - lead`` after the closing's 50 % point
+    (by ``latest_seat_deg``); between the opening's landing and the closing's release it
+    rests ``min_dwell``.
     """
-    lead = 3.0 * rpm * act.half_period  # crank deg, start -> 50 % and 50 % -> end
+    opening = opening or free_flight(act)
+    closing = closing or free_flight(act)
+    deg = 6.0 * rpm  # crank deg per second
+    rise = (opening.lead - opening.motion) * deg
     before = (s.open_deg - s.earliest_lift_deg) % CYCLE_DEG  # room before the opening
-    if before > 360.0 or before < lead:
+    if before > 360.0 or before < rise:
         return (f'open_deg: at {rpm:.0f} rpm the valve would leave its seat at '
-                f'{(s.open_deg - lead) % CYCLE_DEG:.0f} deg, before earliest_lift_deg = '
-                f'{s.earliest_lift_deg:.0f} deg (a transition takes {2 * lead:.0f} deg)')
+                f'{(s.open_deg - rise) % CYCLE_DEG:.0f} deg, before earliest_lift_deg = '
+                f'{s.earliest_lift_deg:.0f} deg (the opening takes {rise:.0f} deg from '
+                f'leaving its seat to 50 % lift)')
+    fall = (closing.landing - closing.lead) * deg
     after = (s.latest_seat_deg - s.close_deg) % CYCLE_DEG
-    if after > 360.0 or after < lead:
+    if after > 360.0 or after < fall:
         return (f'close_deg: at {rpm:.0f} rpm the valve would be seated at '
-                f'{(s.close_deg + lead) % CYCLE_DEG:.0f} deg, after latest_seat_deg = '
-                f'{s.latest_seat_deg:.0f} deg (a transition takes {2 * lead:.0f} deg)')
-    span = ((s.close_deg - s.open_deg) % CYCLE_DEG) / (6.0 * rpm)  # s between 50 % points
-    dwell = span - act.half_period - act.release_time
-    if dwell < s.min_dwell:
+                f'{(s.close_deg + fall) % CYCLE_DEG:.0f} deg, after latest_seat_deg = '
+                f'{s.latest_seat_deg:.0f} deg (the closing takes {fall:.0f} deg from 50 % '
+                f'lift to landing)')
+    span = ((s.close_deg - s.open_deg) % CYCLE_DEG) / deg  # s between 50 % points
+    need = (opening.landing - opening.lead) + s.min_dwell + closing.lead
+    if span < need:
         return (f'close_deg: at {rpm:.0f} rpm the valve is open for {span * 1e3:.2f} ms '
-                f'between its 50 % points; the actuator needs {act.half_period * 1e3:.2f} '
-                f'ms of flight, {act.release_time * 1e3:.2f} ms of release and min_dwell = '
-                f'{s.min_dwell * 1e3:.2f} ms of rest')
+                f'between its 50 % points; the actuator needs '
+                f'{(opening.landing - opening.lead) * 1e3:.2f} ms from the opening\'s 50 % '
+                f'point to landing, min_dwell = {s.min_dwell * 1e3:.2f} ms of rest and '
+                f'{closing.lead * 1e3:.2f} ms from the closing\'s command to its 50 % point '
+                f'(close_deg >= {(s.open_deg + need * deg) % CYCLE_DEG:.0f} deg)')
     return None
 
 

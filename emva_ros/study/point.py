@@ -91,32 +91,37 @@ def run_point(study: Study, inputs: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = dict(inputs)
     try:
         setup = PointSetup(study, inputs)
-        events = (run_offline if study.mode == 'offline' else run_nodes)(study, setup)
+        events, row['timing_problem'] = (run_offline if study.mode == 'offline' else
+                                         run_nodes)(study, setup)
         row.update(figures(events, study.warmup_cycles, study.cycles, study.keep))
         row['error'] = None
     except Exception as exc:  # recorded with the point; the study goes on
-        row.update({k: None for k in study.keep})
+        row.update({k: None for k in study.keep}, timing_problem=None)
         last = traceback.extract_tb(exc.__traceback__)[-1]
         row['error'] = f'{type(exc).__name__}: {exc} ({Path(last.filename).name}:{last.lineno})'
     row['wall_s'] = time.perf_counter() - t0
     return row
 
 
-def run_offline(study: Study, setup: PointSetup) -> list[dict[str, Any]]:
-    """The point on the core's lockstep loop; its valve events (SI dicts)."""
+def run_offline(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], str | None]:
+    """The point on the core's lockstep loop: its valve events (SI dicts) and why its
+    law's flights cannot meet the valve timing (None if they can)."""
     v = setup.values
-    sim = bench(setup.truth(), setup.settings['controller'], from_values(EngineSettings, v),
+    engine = from_values(EngineSettings, v)
+    sim = bench(setup.truth(), setup.settings['controller'], engine,
                 model=setup.design.nominal, settings=from_values(ControllerSettings, v),
                 sensing=setup.settings['sensing'], sensors=from_values(SensorSettings, v),
                 observer=from_values(ObserverSettings, v),
                 period=float(setup.nodes['plant'].get('control_period', 1e-4)))
     sim.plant.faults = from_values(Faults, v)
+    why = sim.controller.timing_problem(sim.reference.settings, engine.rpm)
     trace = sim.run(cycles_duration(study.warmup_cycles + study.cycles, setup.rpm))
-    return [e.as_dict() for e in trace.events]
+    return [e.as_dict() for e in trace.events], why
 
 
-def run_nodes(study: Study, setup: PointSetup) -> list[dict[str, Any]]:
-    """The point on the ROS bench in a process of its own; its valve events (SI dicts)."""
+def run_nodes(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], str | None]:
+    """The point on the ROS bench in a process of its own: its valve events (SI dicts)
+    and the bench's timing problem."""
     if setup.changes('plant'):
         raise ValueError('mode nodes: plant.* values (the stand only) need the offline '
                          'mode; use design.* or fault.*')
@@ -149,7 +154,7 @@ def run_nodes(study: Study, setup: PointSetup) -> list[dict[str, Any]]:
             tail = (done.stderr.strip().splitlines() or ['(no output)'])[-1]
             raise RuntimeError(f'bench exited {done.returncode}: {tail}')
         summary = json.loads((d / 'run' / 'summary.json').read_text())
-    return [from_row(e) for e in summary['events']]
+    return [from_row(e) for e in summary['events']], summary.get('timing_problem')
 
 
 @contextlib.contextmanager

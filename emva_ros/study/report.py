@@ -27,7 +27,7 @@ def table(rows: dict[int, dict[str, Any]], study: Study) -> Any:
     figures kept, error, wall_s."""
     import pandas as pd
     inputs = ['point', *study.fixed, *study.varied]
-    columns = inputs + list(study.keep) + ['error', 'wall_s']
+    columns = inputs + list(study.keep) + ['timing_problem', 'error', 'wall_s']
     frame = pd.DataFrame([rows[k] for k in sorted(rows)], columns=columns)
     return frame.reset_index(drop=True)
 
@@ -164,6 +164,11 @@ def write_report(rows: dict[int, dict[str, Any]], study: Study, folder: Path) ->
              f'{study.seed}; {len(failed)} points raised.', '',
              f'Fixed: {", ".join(f"{k} = {v}" for k, v in study.fixed.items()) or "none"}.',
              f'Varied: {", ".join(study.varied) or "none"}.', '']
+    late = frame['timing_problem'].notna().sum()
+    if late:
+        lines += [f'{late} points ask for a valve timing their law\'s planned flights cannot '
+                  'meet (column timing_problem; their timing errors are the consequence).',
+                  '']
     by = [n for n in ('controller', 'rpm', 'sensing') if n in study.varied]
     if by:
         lines += [f'## By {", ".join(by)}', '',

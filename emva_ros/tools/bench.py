@@ -149,6 +149,11 @@ class Bench:
         self.plant = self.nodes['plant']
         self.logger = self.nodes['logger']
         self.closed = False
+        ref = self.nodes['reference'].settings
+        self.timing_problem = self.nodes['controller'].ctl.timing_problem(ref, ref.rpm)
+        if self.timing_problem and not quiet:
+            print(f'warning: the valve timing cannot be met by the {settings["controller"]} '
+                  f'law\'s flights on its model: {self.timing_problem}', file=sys.stderr)
 
     def cycle(self) -> float:
         """Engine cycles run so far (the plant's reference)."""
@@ -245,7 +250,7 @@ class Bench:
             'bag_messages': log['written'], 'logger_errors': log['errors'],
             'published': sent, 'recorded': log['by_topic'],
             'stale_commands': counters['stale_commands'], 'resends': counters['resends'],
-            'events': events, 'totals': totals,
+            'timing_problem': self.timing_problem, 'events': events, 'totals': totals,
         }
         (self.run_dir / 'summary.json').write_text(json.dumps(summary, indent=2))
         return summary
