@@ -20,13 +20,31 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                QosReliability, QosTime)
+
 from emva_ros.core.settings import Spec
 from emva_ros.nodes.common import LATCHED_RECORD_QOS, RECORD_QOS, ParamNode, run, wall_timer
 from emva_ros.wire import schema
-from emva_ros.wire.bag import BagError, BagWriter, bag_path, leading_stamp
+from emva_ros.wire.bag import INFINITE, BagError, BagWriter, bag_path, leading_stamp
 from emva_ros.wire.cdr import leading_time_ns
 
 DEFAULT_TOPICS = [schema.absolute(t) for t in schema.TYPES]
+
+
+def as_bag_qos(profile: Any) -> Qos:
+    """An rclpy QoSProfile (as the graph reports a publisher's) as rosbags' Qos."""
+    def time(d: Any) -> QosTime:
+        ns = d.nanoseconds
+        if ns >= 0x7FFFFFFF * 10**9:  # the rmw's (or a Foxy-era DDS's) infinite
+            return INFINITE
+        return QosTime(ns // 10**9, ns % 10**9)
+    return Qos(QosHistory(profile.history.value), profile.depth,
+               QosReliability(profile.reliability.value),
+               QosDurability(profile.durability.value), time(profile.deadline),
+               time(profile.lifespan), QosLiveliness(profile.liveliness.value),
+               time(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
 
 
 def message_class(msgtype: str) -> type:
@@ -84,7 +102,7 @@ class LoggerNode(ParamNode):
             self.report(str(exc))
             return
         for name, msgtype in self.recorded_topics.items():
-            self.bag.add_topic(name, msgtype)
+            self.bag.add_topic(name, msgtype, self.offers(name))
         self.bags.append(path)
         self.get_logger().info(f'recording to {path}')
 
@@ -140,7 +158,13 @@ class LoggerNode(ParamNode):
             self._subs.append(sub)
             self._pending.remove(name)
             if self.bag is not None:
-                self.bag.add_topic(name, msgtype)
+                self.bag.add_topic(name, msgtype, self.offers(name))
+
+    def offers(self, name: str):
+        """How the bag learns what the publishers of ``name`` offer (asked at the
+        topic's first message, when they exist), as rosbag2 records it."""
+        return lambda: [as_bag_qos(i.qos_profile)
+                        for i in self.get_publishers_info_by_topic(name)]
 
     def _writer(self, name: str, msgtype: str):
         clock = self.get_clock()

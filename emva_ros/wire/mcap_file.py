@@ -2,8 +2,9 @@
 
 Writes what rosbag2's MCAP storage writes: the magic and a Header; Schema and Channel
 records in the data section (before the first message that needs them); Chunks (none, lz4
-or zstd) each followed by its Message Index records; then DataEnd, a Summary (schemas,
-channels, statistics, chunk indexes) with its Summary Offsets, the Footer (with the
+or zstd) each followed by its Message Index records; Metadata records (rosbag2's
+``rosbag2`` record); then DataEnd, a Summary (schemas, channels, statistics, chunk and
+metadata indexes) with its Summary Offsets, the Footer (with the
 summary CRC) and the magic. Record layouts: the MCAP specification, https://mcap.dev/spec.
 Readers: mcap's (seeking and streaming) and rosbags read these files (test_logger).
 
@@ -24,7 +25,7 @@ from typing import BinaryIO
 MAGIC = b'\x89MCAP0\r\n'
 HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK, MESSAGE_INDEX, CHUNK_INDEX = \
     0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08
-STATISTICS, SUMMARY_OFFSET, DATA_END = 0x0B, 0x0E, 0x0F
+STATISTICS, METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = 0x0B, 0x0C, 0x0D, 0x0E, 0x0F
 # DataEnd (crc 0) + Footer (no summary) + magic: what makes a flushed file complete
 TRAILER = (struct.pack('<BQI', DATA_END, 4, 0) + struct.pack('<BQQQI', FOOTER, 20, 0, 0, 0)
            + MAGIC)
@@ -65,6 +66,7 @@ class McapFile:
         self.schemas: dict[int, bytes] = {}
         self.channels: dict[int, bytes] = {}
         self.chunk_indexes: list[bytes] = []
+        self.metadata_indexes: list[bytes] = []
         self.message_count, self.counts = 0, {}  # per channel, over the closed chunks
         self.t0, self.t1 = _NO_TIME, 0
         self._new_chunk()
@@ -101,6 +103,16 @@ class McapFile:
         self._end_chunk()
         self._out(rec)
         return cid
+
+    def add_metadata(self, name: str, entries: dict[str, str]) -> None:
+        """A Metadata record (e.g. rosbag2's 'rosbag2'), indexed in the summary."""
+        body = b''.join(_str(k) + _str(v) for k, v in entries.items())
+        rec = _record(METADATA, _str(name) + struct.pack('<I', len(body)) + body)
+        self._end_chunk()
+        start = self.end
+        self._out(rec)
+        self.metadata_indexes.append(_record(METADATA_INDEX, struct.pack(
+            '<QQ', start, len(rec)) + _str(name)))
 
     def add_message(self, channel_id: int, log_time: int, data: bytes,
                     publish_time: int) -> None:
@@ -157,6 +169,10 @@ class McapFile:
         self._new_chunk()
 
     # -- ends ---------------------------------------------------------------------------
+    def end_chunk(self) -> None:
+        """Write the open chunk now (its messages then count in ``message_count``)."""
+        self._end_chunk()
+
     def flush(self) -> None:
         """End the open chunk; make the file on disk a complete MCAP (provisional)."""
         self._end_chunk()
@@ -173,12 +189,13 @@ class McapFile:
         groups, offsets, pos = [], [], summary_start
         counts = b''.join(struct.pack('<HQ', c, n) for c, n in self.counts.items())
         stats = _record(STATISTICS, struct.pack(
-            '<QHIIIIQQI', self.message_count, len(self.schemas), len(self.channels), 0, 0,
-            len(self.chunk_indexes), 0 if self.message_count == 0 else self.t0, self.t1,
-            len(counts)) + counts)
+            '<QHIIIIQQI', self.message_count, len(self.schemas), len(self.channels), 0,
+            len(self.metadata_indexes), len(self.chunk_indexes),
+            0 if self.message_count == 0 else self.t0, self.t1, len(counts)) + counts)
         for opcode, records in ((SCHEMA, list(self.schemas.values())),
                                 (CHANNEL, list(self.channels.values())),
-                                (STATISTICS, [stats]), (CHUNK_INDEX, self.chunk_indexes)):
+                                (STATISTICS, [stats]), (CHUNK_INDEX, self.chunk_indexes),
+                                (METADATA_INDEX, self.metadata_indexes)):
             group = b''.join(records)
             if group:
                 groups.append(group)
