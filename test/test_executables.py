@@ -34,15 +34,41 @@ def wait_for_node(name: str, proc: subprocess.Popen, context, executor,
     probe.destroy_node()
 
 
+@pytest.mark.parametrize('sig', (signal.SIGINT, signal.SIGTERM))
 @pytest.mark.parametrize('name', ('reference', 'controller', 'logger'))
-def test_node_executables_start_and_stop_on_sigint(name, tmp_path, launch, ros_context,
-                                                   executor):
+def test_node_executables_stop_cleanly_on_sigint_and_sigterm(name, sig, tmp_path, launch,
+                                                             ros_context, executor):
     proc = launch([resolve('emva_ros', name), '--ros-args', '-p', f'output_dir:={tmp_path}']
                   if name == 'logger' else [resolve('emva_ros', name)], cwd=tmp_path)
     wait_for_node(name, proc, ros_context, executor)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=10)
-    assert proc.returncode == 0, err.decode()
+    assert proc.returncode == 128 + sig, err.decode()  # 130 SIGINT, 143 SIGTERM
+    assert 'Traceback' not in err.decode()
+
+
+@pytest.mark.parametrize('sig', (signal.SIGINT, signal.SIGTERM))
+def test_the_bench_stops_cleanly_on_sigint_and_sigterm(sig, tmp_path, launch):
+    """Mid-run: the bag is finalized (metadata.yaml, readable), summary.json says it
+    was interrupted, the exit status names the signal."""
+    import json
+    import time
+
+    from rosbags.rosbag2 import Reader
+    proc = launch([resolve('emva_ros', 'bench'), '--cycles', '100000', '--out', tmp_path,
+                   '--name', 'run', '--controller', 'open_loop'], cwd=tmp_path)
+    mcap = tmp_path / 'run' / 'bag' / 'bag_0.mcap'
+    end = time.monotonic() + 60
+    while (not mcap.exists() or mcap.stat().st_size < 200_000) and time.monotonic() < end:
+        assert proc.poll() is None, proc.communicate()[1].decode()[-2000:]
+        time.sleep(0.1)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 128 + sig, err.decode()[-2000:]
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    assert summary['interrupted'] is True
+    with Reader(tmp_path / 'run' / 'bag') as r:
+        assert r.message_count == summary['bag_messages'] > 0
 
 
 def test_bench_executable_answers_help():
@@ -73,7 +99,7 @@ def test_plant_alone_publishes_clock_and_state(tmp_path, launch, ros_context, ex
     node.destroy_node()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=10)
-    assert proc.returncode == 0, err.decode()[-3000:]
+    assert proc.returncode == 130, err.decode()[-3000:]
 
 
 def test_broken_config_stops_the_executable_with_one_line(tmp_path):

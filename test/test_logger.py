@@ -68,7 +68,7 @@ def test_sigint_and_sigterm_finalize_the_bag(tmp_path, sig, launch, ros_context,
     publish(N, tmp_path / 'bag' / 'bag_0.mcap', ros_context, executor)
     proc.send_signal(sig)
     proc.communicate(timeout=20)
-    assert proc.returncode == 0
+    assert proc.returncode == 128 + sig
     bag = tmp_path / 'bag'
     assert (bag / 'metadata.yaml').exists()
     assert read_positions(bag) == [float(k) for k in range(N)]

@@ -244,31 +244,37 @@ def json_msg(payload: dict) -> String:
 
 
 def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
-    """Standard entry point: init, build, spin, clean shutdown; config errors in one line."""
-    try:
-        with rclpy.init(args=args):
-            try:
-                node = make_node()
-            except ConfigError as exc:
-                print(f'error: {exc}', file=sys.stderr)
-                return 2
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
-            executor.add_node(node)
-            try:
-                # EventsExecutor.spin() does not return when SIGINT shuts the context
-                # down; short spins notice it within 0.1 s
-                while rclpy.ok():
-                    executor.spin_once(timeout_sec=0.1)
-            finally:  # close the node's work, then tear down in order, context last
-                close = getattr(node, 'close', None)
-                if close:
-                    close()
-                executor.shutdown()
-                node.destroy_node()
-                # the EventsExecutor's destructor shuts it down again: let it run while the
-                # context is still valid (a plant process once aborted in it, at exit)
-                del executor
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    return 0
+    """Standard entry point: init, build, spin, clean shutdown; config errors in one line
+    (exit 2). SIGINT or SIGTERM stops it cleanly (the node's ``close`` runs: a bag is
+    finalized) with exit status 130 or 143; a second signal stops it at once."""
+    from rclpy.signals import SignalHandlerOptions
+
+    from emva_ros.stop import StopSignals
+    with StopSignals() as stop:
+        try:
+            with rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO):
+                try:
+                    node = make_node()
+                except ConfigError as exc:
+                    print(f'error: {exc}', file=sys.stderr)
+                    return 2
+                from rclpy.experimental import EventsExecutor
+                executor = EventsExecutor()
+                executor.add_node(node)
+                try:
+                    # short spins notice a stop request within 0.1 s
+                    while rclpy.ok() and not stop.requested:
+                        executor.spin_once(timeout_sec=0.1)
+                finally:  # close the node's work, then tear down in order, context last
+                    close = getattr(node, 'close', None)
+                    if close:
+                        close()
+                    executor.shutdown()
+                    node.destroy_node()
+                    # the EventsExecutor's destructor shuts it down again: let it run
+                    # while the context is still valid (a plant process once aborted in
+                    # it, at exit)
+                    del executor
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+    return stop.exit_code

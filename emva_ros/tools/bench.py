@@ -7,7 +7,8 @@
 Runs N engine cycles in lockstep on the EventsExecutor, records a bag in <run>/bag/, shows
 progress, prints the valve events and writes <run>/summary.json. DDS stays on loopback
 (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) with a domain id of its own unless both are set.
-Ctrl-C stops cleanly and leaves a valid bag.
+SIGINT (Ctrl-C) or SIGTERM stops it cleanly: the bag is closed and summary.json written,
+exit status 130 or 143; a second signal stops it at once.
 """
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ from emva_ros.core.params import ConfigError, check_value, read_yaml, resolve_co
 from emva_ros.core.reference import EngineSettings
 from emva_ros.core.rig import RigSettings
 from emva_ros.core.settings import Spec, spec_of
+from emva_ros.stop import StopSignals
 
 SETTINGS = {s.name: s for s in (  # config/bench.yaml's keys; ranges from what they feed
     Spec('parameters', 'nodes.yaml', doc="the nodes' ROS parameters (a --params-file)"),
@@ -159,18 +161,24 @@ class Bench:
         """Engine cycles run so far (the plant's reference)."""
         return self.plant.engine_cycle()
 
-    def run(self) -> dict[str, Any]:
-        """Spin until the cycle count is reached (or Ctrl-C); return the summary."""
+    def run(self, stop: StopSignals | None = None) -> dict[str, Any]:
+        """Spin until the cycle count is reached or a stop signal comes (``stop``; else
+        Ctrl-C); return the summary."""
         from rclpy.executors import ExternalShutdownException
         wall0, sim0 = time.monotonic(), self.plant.sim_time
         interrupted = False
         done = self.plant.stop_at_cycle(self.settings['cycles'])  # the plant then pauses
         period = 0.5 if sys.stderr.isatty() else 10.0
+        shown = wall0
         try:
             while not done.done() and self.context.ok():
-                self.executor.spin_until_future_complete(done, timeout_sec=period)
-                if not self.quiet:
-                    self.progress(time.monotonic() - wall0, self.plant.sim_time - sim0)
+                if stop is not None and stop.requested:
+                    interrupted = True
+                    break
+                self.executor.spin_until_future_complete(done, timeout_sec=0.1)
+                if not self.quiet and time.monotonic() - shown >= period:
+                    shown = time.monotonic()
+                    self.progress(shown - wall0, self.plant.sim_time - sim0)
         except (KeyboardInterrupt, ExternalShutdownException):
             interrupted = True
         wall = time.monotonic() - wall0
@@ -321,15 +329,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: {run_dir} exists: results are never overwritten', file=sys.stderr)
         return 2
     run_dir.mkdir(parents=True)
-    try:
-        bench = Bench(settings, run_dir, args.quiet)
-    except ConfigError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    summary = bench.run()
+    # SIGINT or SIGTERM raise Stopped in the executor's callbacks (a busy EventsExecutor
+    # does not return to check a flag): run() stops, closes the bag, writes the summary
+    with StopSignals(interrupt=True) as stop:
+        try:
+            bench = Bench(settings, run_dir, args.quiet)
+        except ConfigError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        summary = bench.run(stop)
     print_table(summary)
     print(f'\nbag: {summary["bag"]}\nsummary: {run_dir / "summary.json"}')
-    return 130 if summary['interrupted'] else 0
+    if summary['interrupted']:
+        return stop.exit_code or 130
+    return 0
 
 
 if __name__ == '__main__':

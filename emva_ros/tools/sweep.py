@@ -13,24 +13,13 @@ command resumes it. Exit 0 when done, 2 for a bad study file, 130/143 on Ctrl-C/
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from emva_ros.stop import StopSignals, Stopped
 from emva_ros.study.spec import StudyError, load_study
-
-EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
-
-
-class Interrupted(KeyboardInterrupt):
-    """A stop signal arrived; ``code`` is the exit status to report."""
-
-    def __init__(self, code: int) -> None:
-        super().__init__(code)
-        self.code = code
-
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog='sweep', description=__doc__.split('\n')[0])
@@ -44,10 +33,6 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     ap.add_argument('--check', action='store_true', help='check the study file, print its '
                     'points count and exit')
     return ap.parse_args(argv)
-
-
-def _raise_on(signum: int, _frame: Any) -> None:
-    raise Interrupted(EXIT_SIGNAL.get(signal.Signals(signum), 130))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,20 +65,19 @@ def main(argv: list[str] | None = None) -> int:
         bar.update(1)
         if errors:
             bar.set_postfix(errors=errors)
-    old = {s: signal.signal(s, _raise_on) for s in EXIT_SIGNAL}
-    code, t0 = 0, time.monotonic()
-    try:
-        ran, total = run_study(study, folder, args.scheduler, args.workers, on_point)
-    except StudyMismatch as exc:
-        bar.close()
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    except Interrupted as exc:
-        code, ran = exc.code, bar.n - before
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        bar.close()
+    t0 = time.monotonic()
+    with StopSignals(interrupt=True) as stop:  # Dask blocks: a signal raises Stopped
+        try:
+            ran, _ = run_study(study, folder, args.scheduler, args.workers, on_point)
+        except StudyMismatch as exc:
+            bar.close()
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        except Stopped:
+            ran = bar.n - before
+        finally:
+            bar.close()
+    code = stop.exit_code
     rows = Journal(folder).rows()
     report = write_report(rows, study, folder)
     wall = time.monotonic() - t0

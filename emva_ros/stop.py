@@ -1,0 +1,54 @@
+"""SIGINT and SIGTERM as a stop request, for every executable (no ROS needed).
+
+``with StopSignals() as stop:`` replaces both signals' handlers: the first signal sets
+``stop.signum`` (a spin loop checks ``stop.requested`` and winds down: bag closed, summary
+written) or, with ``interrupt=True``, raises ``Stopped`` in the main thread (for loops that
+block, such as a sweep waiting on Dask); a second signal raises ``Stopped`` at once, so a
+stuck drain cannot hold the process. ``stop.exit_code`` is 128 + the signal (130 for
+SIGINT, 143 for SIGTERM), or 0 if none came. The old handlers come back on exit.
+"""
+from __future__ import annotations
+
+import signal
+from types import FrameType
+from typing import Any
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Stopped(KeyboardInterrupt):
+    """A stop signal asked the program to end now."""
+
+
+class StopSignals:
+    """SIGINT/SIGTERM as a stop request; see the module docstring."""
+
+    def __init__(self, interrupt: bool = False) -> None:
+        self.interrupt = interrupt
+        self.signum: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> 'StopSignals':
+        self._old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, handler in self._old.items():
+            signal.signal(s, handler)
+
+    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        first = self.signum is None
+        if first:
+            self.signum = signum
+        if self.interrupt or not first:
+            raise Stopped(signal.Signals(signum).name)
+
+    @property
+    def requested(self) -> bool:
+        """True once a stop signal has come."""
+        return self.signum is not None
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal number (130 SIGINT, 143 SIGTERM), or 0."""
+        return 0 if self.signum is None else 128 + self.signum
