@@ -80,25 +80,34 @@ def markdown_table(frame: Any, columns: list[str]) -> list[str]:
     return lines
 
 
+SUMMARY = (  # (column, figure of each point, statistic over the points)
+    ('landing median', 'landing_median_m_s', 50), ('landing p95', 'landing_p95_m_s', 95),
+    ('landing max', 'landing_max_m_s', 100), ('seating median', 'seating_median_m_s', 50),
+    ('seating p95', 'seating_p95_m_s', 95), ('seating max', 'seating_max_m_s', 100),
+    ('5-95 % p95 [ms]', 'transition_p95_ms', 95), ('timing p95 [deg]', 'timing_p95_deg', 95),
+    ('energy [J/cycle]', 'energy_per_cycle_j', 50))
+
+
 def group_summary(frame: Any, by: list[str]) -> Any:
-    """Per group of ``by``: points, median / p95 / max over points of the points' p95
-    landing and seating, the failed catches and the points with one."""
+    """Per group of ``by``: points; landing and seating speed [m/s] as the median over the
+    points of each point's median, the 95th percentile of each point's p95 and the largest
+    maximum; 5-95 % time and |timing error| (p95 of the points' p95), energy per cycle
+    (median); failed catches of all events, and the points with one."""
+    import pandas as pd
     ok = frame[frame['error'].isna()]
     rows = []
     for key, g in ok.groupby(by, sort=True):
         key = key if isinstance(key, tuple) else (key,)
         row: dict[str, Any] = dict(zip(by, key))
         row['points'] = len(g)
-        for t in TARGETS:
-            if t in g:
-                xs = g[t].dropna().astype(float)
-                for stat, q in (('median', 50), ('p95', 95), ('max', 100)):
-                    row[f'{t} {stat}'] = float(np.percentile(xs, q)) if len(xs) else None
-        if 'failed_catches' in g:
-            row['failed catches'] = int(g['failed_catches'].sum())
-            row['points with a failed catch'] = int((g['failed_catches'] > 0).sum())
+        for name, column, q in SUMMARY:
+            if column in g:
+                xs = g[column].dropna().astype(float)
+                row[name] = float(np.percentile(xs, q)) if len(xs) else None
+        if 'failed_catches' in g and 'events' in g:
+            row['failed catches'] = f"{int(g['failed_catches'].sum())}/{int(g['events'].sum())}"
+            row['points with one'] = int((g['failed_catches'] > 0).sum())
         rows.append(row)
-    import pandas as pd
     return pd.DataFrame(rows)
 
 
@@ -172,8 +181,11 @@ def write_report(rows: dict[int, dict[str, Any]], study: Study, folder: Path) ->
     by = [n for n in ('controller', 'rpm', 'sensing') if n in study.varied]
     if by:
         lines += [f'## By {", ".join(by)}', '',
-                  'Over the points of each group: the points\' p95 landing and seating '
-                  'speeds [m/s] (median, p95, max over points) and the failed catches.', '']
+                  'Landing and seating speed [m/s]: median = the median over the group\'s '
+                  'points of each point\'s median, p95 = the 95th percentile of each '
+                  'point\'s p95, max = the largest; 5-95 % time and |timing error|: p95 of '
+                  'the points\' p95; energy: median; failed catches: of all scored events.',
+                  '']
         g = group_summary(frame, by)
         lines += markdown_table(g, list(g.columns)) + ['']
     key = 'landing_max_m_s' if 'landing_max_m_s' in frame else study.keep[0]
