@@ -173,3 +173,19 @@ def test_published_forces_balance_the_integrated_accelerations(paper):
         valve = s.stem + s.spring_lower + s.friction + s.gas + s.contact_seat
         assert armature == pytest.approx(m.m_a * s.a_a, rel=1e-9, abs=1e-6), k
         assert valve == pytest.approx(m.m_v * s.a_v, rel=1e-9, abs=1e-6), k
+
+
+def test_a_zero_lash_actuator_closes_on_its_seat_and_cycles(paper):
+    """A hydraulic lash adjuster (lash 0): the geometry still closes (valve on its seat,
+    the stem then carries the preload), the stroke shrinks by the lash, and the open loop
+    opens and closes every cycle with both faces caught."""
+    p = paper.replace(mechanics={'lash': 0.0})
+    assert p.stroke < paper.stroke
+    plant = Plant(p)
+    plant.reset('closed', current_upper=9.0)
+    assert plant.y[1] <= p.seat_position + 1e-6  # valve pressed on its seat
+    trace = bench(p, 'open_loop', EngineSettings(rpm=3000.0), sensing='oracle').run(
+        cycles_duration(2, 3000.0))
+    assert [e.kind for e in trace.events] == ['opening', 'closing'] * 2
+    assert not any(e.missed for e in trace.events), [e.as_dict() for e in trace.events]
+    assert all(e.seating_velocity > 0 for e in trace.events if e.kind == 'closing')

@@ -241,3 +241,21 @@ def test_results_of_another_study_are_not_mixed_in(tmp_path):
     done = subprocess.run([*SWEEP, str(write(tmp_path, {**SMALL, 'seed': 9})), '--out',
                            str(folder), '--quiet'], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and 'holds results of another study' in done.stderr
+
+
+def test_mode_nodes_runs_the_ros_bench_and_scores_it_like_offline(tmp_path):
+    """Each point a bench process in a ROS domain of its own (loopback); a controller
+    parameter reaches its node. The open loop does not read the sensors, so both modes
+    fly it alike; the feedback laws differ by the sensor noise's draws only."""
+    body = {'study': 'modes', 'cycles': 2, 'grid': {'controller': ['pid', 'open_loop']},
+            'set': {'pid.bandwidth': 50.0}}
+    rows = {}
+    for mode in ('nodes', 'offline'):
+        study = parse_study({**body, 'mode': mode})
+        run_study(study, tmp_path / mode, workers=2)
+        rows[mode] = Journal(tmp_path / mode).rows()
+    for mode, r in rows.items():
+        assert all(row['error'] is None and row['events'] == 4 for row in r.values()), r
+        assert r[0]['failed_catches'] == 0 and r[0]['landing_max_m_s'] < 0.3  # pid, soft
+    assert rows['nodes'][1]['landing_max_m_s'] == pytest.approx(
+        rows['offline'][1]['landing_max_m_s'], rel=0.01)
