@@ -82,6 +82,8 @@ class PlantNode(ParamNode):
         self._done = Future()
         self.resends = 0
         self.rejected_commands = 0
+        self._stale_unreported, self._stale_reported_at = 0, -math.inf
+        self._several_controllers = False
         self.events: list[dict] = []
         self.pub_clock = self.publisher(Clock, schema.CLOCK, LOOP_QOS)
         self.pub_state = self.publisher(JointState, schema.STATE, LOOP_QOS)
@@ -101,6 +103,7 @@ class PlantNode(ParamNode):
         self._reading = self.rig.read(plant.signals())
         self._forces = Float64ArrayEncoder(schema.FORCES_LAYOUT.dim_label,
                                           len(schema.FORCES_LAYOUT.labels))
+        wall_timer(self, 0.5, self.check_controllers)
         if rs.lockstep:
             wall_timer(self, self.value('resend_period'), self.resend)
         else:
@@ -165,11 +168,38 @@ class PlantNode(ParamNode):
                 self.fault('watchdog_recovered', 'commands are arriving again')
             return
         if not self.gate.offer(msg.stamp_ns, volts):
-            self.get_logger().warning(
-                f'command for t={msg.stamp_ns * 1e-9:.6f} s refused: the plant waits for '
-                f't={self.plant.t:.6f} s', throttle_duration_sec=1.0)
+            self.refuse_stale(msg.stamp_ns)
             return
         self.try_step()
+
+    def refuse_stale(self, stamp_ns: int) -> None:
+        """A command for another period than t_k: refused and counted. A repeat of the
+        previous period's (the answer to a re-sent state) is expected; any other is a
+        contract violation, reported on /emva/faults (at most once a second, with the
+        count since the last report)."""
+        self.get_logger().warning(
+            f'command for t={stamp_ns * 1e-9:.6f} s refused: the plant waits for '
+            f't={self.plant.t:.6f} s', throttle_duration_sec=1.0)
+        if stamp_ns == self.gate.now_ns - self.gate.period_ns:
+            return
+        self._stale_unreported += 1
+        now = time.monotonic()
+        if now - self._stale_reported_at >= 1.0:
+            self.fault('command_stale', f'{self._stale_unreported} command(s) stamped other '
+                       f'than t_k refused (latest for t={stamp_ns * 1e-9:.6f} s, the plant '
+                       f'waits for t={self.plant.t:.6f} s)')
+            self._stale_reported_at, self._stale_unreported = now, 0
+
+    def check_controllers(self) -> None:
+        """More than one publisher on emva/command breaks the contract (two controllers
+        answer each period): reported on /emva/faults when it begins and when it ends."""
+        n = self.count_publishers(schema.COMMAND)
+        if (n > 1) != self._several_controllers:
+            self._several_controllers = n > 1
+            self.fault('several_controllers' if n > 1 else 'one_controller',
+                       f'{n} publishers on {schema.COMMAND}' + (
+                           ': each period takes the first command stamped t_k'
+                           if n > 1 else ''))
 
     def on_reference(self) -> None:
         if self.settings.lockstep:

@@ -11,6 +11,7 @@ import contextlib
 import fcntl
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -147,14 +148,35 @@ def run_nodes(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], st
         with ros_domain() as domain:
             env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                        ROS_DOMAIN_ID=str(domain))
-            done = subprocess.run([sys.executable, '-m', 'emva_ros.tools.bench', '--config',
-                                   str(d / 'bench.yaml'), '--name', 'run', '--quiet'],
-                                  env=env, capture_output=True, text=True, timeout=3600)
+            own = None
+            if setup.settings['controller'] == 'external':  # the user's controller node
+                own = subprocess.Popen(list(study.external), env=env, cwd=Path.cwd(),
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            try:
+                done = subprocess.run([sys.executable, '-m', 'emva_ros.tools.bench',
+                                       '--config', str(d / 'bench.yaml'), '--name', 'run',
+                                       '--quiet'], env=env, capture_output=True, text=True,
+                                      timeout=3600)
+            finally:
+                if own is not None:
+                    stop_process(own)
         if done.returncode != 0:
             tail = (done.stderr.strip().splitlines() or ['(no output)'])[-1]
             raise RuntimeError(f'bench exited {done.returncode}: {tail}')
         summary = json.loads((d / 'run' / 'summary.json').read_text())
     return [from_row(e) for e in summary['events']], summary.get('timing_problem')
+
+
+def stop_process(proc: subprocess.Popen) -> None:
+    """SIGINT, then SIGKILL after 10 s."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    proc.communicate()
 
 
 @contextlib.contextmanager

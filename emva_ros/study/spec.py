@@ -18,6 +18,8 @@ A study (YAML, see config/studies/) names a base bench configuration and what va
     set:                       # fixed for every point
       fault.supply_scale: 0.8
     keep: [landing_p95_m_s, seating_p95_m_s]   # figures to keep (default: all)
+    external: python my_controller.py   # mode nodes, controller 'external': started per
+                                        # point in the point's ROS domain, stopped after
 
 Parameter names are those of the parameter spec (msg_docs/parameters.md): the bench's
 ``controller``, ``sensing``, ``actuator_seed``; every reference, controller, sensor,
@@ -32,6 +34,7 @@ import difflib
 import hashlib
 import itertools
 import json
+import shlex
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,11 +56,12 @@ __all__ = ['Study', 'StudyError', 'load_study', 'parse_study', 'parameter_spec',
 
 MODES = ('offline', 'nodes')
 TOP_KEYS = ('study', 'base', 'mode', 'cycles', 'warmup_cycles', 'seed', 'grid', 'random',
-            'set', 'keep')
+            'set', 'keep', 'external')
 SETTING_CLASSES = (EngineSettings, ControllerSettings, SensorSettings, ObserverSettings, Faults)
 FIXED = ('lift',)  # reference values that come from the plant file, not from a study
 BENCH_SPECS = {s.name: s for s in (
-    Spec('controller', 'pid', choices=CONTROLLER_TYPE.choices, doc='flight law'),
+    Spec('controller', 'pid', choices=CONTROLLER_TYPE.choices + ('external',),
+         doc="flight law, or 'external' (mode nodes: the study's external command)"),
     Spec('sensing', 'sensors', choices=SENSING, doc='what the controller acts on'),
     spec_of(RigSettings, 'actuator_seed'),
 )}
@@ -119,6 +123,7 @@ class Study:
     samples: int = 1
     fixed: dict[str, Any] = field(default_factory=dict)
     keep: tuple[str, ...] = FIGURES
+    external: tuple[str, ...] = ()  # the command that starts an external controller
 
     @property
     def varied(self) -> list[str]:
@@ -150,6 +155,7 @@ class Study:
     def fingerprint(self) -> str:
         """A hash of what determines the results (not the name or the figures kept)."""
         what = {'base': self.base, 'mode': self.mode, 'cycles': self.cycles,
+                'external': list(self.external),
                 'warmup': self.warmup_cycles, 'seed': self.seed, 'grid': self.grid,
                 'random': self.random, 'samples': self.samples, 'fixed': self.fixed}
         return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
@@ -221,8 +227,18 @@ def parse_study(raw: Any, source: str = '<study>') -> Study:
         if stand_only:
             raise StudyError(source, stand_only[0], 'mode nodes runs the bench from one '
                              'plant file: plant.* values need mode offline (use design.*)')
+    external = raw.get('external', '')
+    if not isinstance(external, str):
+        raise StudyError(source, 'external', f'expected a command line, got {external!r}')
+    uses_external = 'external' in grid.get('controller', []) or \
+        fixed.get('controller') == 'external' or 'external' in (
+            random.get('controller', ('', []))[1])
+    if uses_external and (mode != 'nodes' or not external):
+        raise StudyError(source, 'external', "controller 'external' needs mode: nodes and "
+                         "the command that starts your controller (external: 'python "
+                         "my_controller.py'), run in each point's ROS domain")
     return Study(name, source, base, mode, cycles, warmup, seed, grid, random, samples,
-                 fixed, tuple(keep))
+                 fixed, tuple(keep), tuple(shlex.split(external)))
 
 
 def _mapping(raw: dict, key: str, source: str) -> dict:

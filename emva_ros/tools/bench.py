@@ -31,7 +31,10 @@ from emva_ros.core.reference import EngineSettings
 from emva_ros.core.rig import RigSettings
 from emva_ros.core.settings import Spec, spec_of
 from emva_ros.stop import StopSignals
+from emva_ros.wire import schema
 
+EXTERNAL = 'external'
+EXTERNAL_WAIT = 120.0  # s of wall time the bench waits for an external controller
 SETTINGS = {s.name: s for s in (  # config/bench.yaml's keys; ranges from what they feed
     Spec('parameters', 'nodes.yaml', doc="the nodes' ROS parameters (a --params-file)"),
     dataclasses.replace(spec_of(RigSettings, 'config'), name='plant'),
@@ -39,7 +42,10 @@ SETTINGS = {s.name: s for s in (  # config/bench.yaml's keys; ranges from what t
     Spec('sensing', 'sensors', choices=SENSING, doc='what the controller acts on'),
     spec_of(EngineSettings, 'rpm'),
     Spec('cycles', 20, '1', 1, 1_000_000, doc='four-stroke cycles to run'),
-    dataclasses.replace(CONTROLLER_TYPE, name='controller'),
+    dataclasses.replace(CONTROLLER_TYPE, name='controller',
+                        choices=CONTROLLER_TYPE.choices + (EXTERNAL,),
+                        doc="a flight law, or 'external': a controller node you start "
+                        '(msg_docs/controller_interface.md)'),
     Spec('out', 'runs', doc='results go to <out>/<run name>/'),
     spec_of(RigSettings, 'real_time_factor'),
 )}
@@ -97,7 +103,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help='sensors (the observer) or oracle (the true state)')
     ap.add_argument('--rpm', type=float)
     ap.add_argument('--cycles', type=int)
-    ap.add_argument('--controller', choices=CONTROLLER_TYPE.choices)
+    ap.add_argument('--controller', choices=CONTROLLER_TYPE.choices + (EXTERNAL,),
+                    help="a flight law, or 'external': wait for your controller node")
+    ap.add_argument('--wait', type=float, default=EXTERNAL_WAIT,
+                    help='with --controller external: seconds to wait for it')
     ap.add_argument('--out', help='results directory (a new run folder is made inside)')
     ap.add_argument('--name', help='run folder name (default: date and time)')
     ap.add_argument('--real-time-factor', type=float, dest='real_time_factor')
@@ -118,14 +127,16 @@ class Bench:
         from emva_ros.nodes.reference_node import ReferenceNode
 
         self.settings, self.run_dir, self.quiet = settings, run_dir, quiet
+        self.external = settings['controller'] == EXTERNAL
         params = node_parameters(settings['parameters'])
         for node in ('plant', 'reference', 'controller'):
             params[node]['config'] = settings['plant']
         params['plant'].update(real_time_factor=settings['real_time_factor'],
                                actuator_seed=settings['actuator_seed'])
         params['reference']['rpm'] = settings['rpm']
-        params['controller'].update(controller_type=settings['controller'],
-                                    sensing=settings['sensing'])
+        if not self.external:
+            params['controller'].update(controller_type=settings['controller'],
+                                        sensing=settings['sensing'])
         params['logger'].update(output_dir=str(run_dir), bag_name='bag')
         for name, p in params.items():  # the plant publishes /clock; the others follow it
             p.setdefault('use_sim_time', name != 'plant')
@@ -137,7 +148,8 @@ class Bench:
                      for n, p in params.items()}
         self.nodes: dict[str, Any] = {}
         try:
-            for n in ('logger', 'plant', 'reference', 'controller'):
+            for n in ('logger', 'plant', 'reference') + (() if self.external else
+                                                         ('controller',)):
                 self.nodes[n] = kinds[n](context=self.context, parameter_overrides=overrides[n])
         except BaseException:  # a refused parameter: leave nothing running
             for node in self.nodes.values():
@@ -152,7 +164,8 @@ class Bench:
         self.logger = self.nodes['logger']
         self.closed = False
         ref = self.nodes['reference'].settings
-        self.timing_problem = self.nodes['controller'].ctl.timing_problem(ref, ref.rpm)
+        self.timing_problem = None if self.external else \
+            self.nodes['controller'].ctl.timing_problem(ref, ref.rpm)
         if self.timing_problem and not quiet:
             print(f'warning: the valve timing cannot be met by the {settings["controller"]} '
                   f'law\'s flights on its model: {self.timing_problem}', file=sys.stderr)
@@ -161,10 +174,30 @@ class Bench:
         """Engine cycles run so far (the plant's reference)."""
         return self.plant.engine_cycle()
 
-    def run(self, stop: StopSignals | None = None) -> dict[str, Any]:
+    def wait_for_controller(self, timeout: float) -> bool:
+        """External controller: spin until a node publishes emva/command (True), or
+        ``timeout`` seconds of wall time pass (False)."""
+        domain = os.environ.get('ROS_DOMAIN_ID', '0')
+        print(f'waiting up to {timeout:.0f} s for a controller on /{schema.COMMAND} '
+              f'(ROS_DOMAIN_ID={domain}, ROS_AUTOMATIC_DISCOVERY_RANGE='
+              f'{os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "")}); the contract: '
+              'msg_docs/controller_interface.md', file=sys.stderr, flush=True)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and self.context.ok():
+            if self.plant.count_publishers(schema.COMMAND) > 0:
+                return True
+            self.executor.spin_once(timeout_sec=0.1)
+        return False
+
+    def run(self, stop: StopSignals | None = None, wait: float = EXTERNAL_WAIT
+            ) -> dict[str, Any]:
         """Spin until the cycle count is reached or a stop signal comes (``stop``; else
-        Ctrl-C); return the summary."""
+        Ctrl-C); return the summary. With an external controller, first wait ``wait``
+        seconds at most for it."""
         from rclpy.executors import ExternalShutdownException
+        if self.external and not self.wait_for_controller(wait):
+            return self.finish(0.0, 0.0, True, f'no controller published on '
+                               f'{schema.COMMAND} within {wait:.0f} s')
         wall0, sim0 = time.monotonic(), self.plant.sim_time
         interrupted = False
         done = self.plant.stop_at_cycle(self.settings['cycles'])  # the plant then pauses
@@ -206,8 +239,9 @@ class Bench:
         self.plant.close()  # the event record in progress
         end = time.monotonic() + timeout
         while time.monotonic() < end and self.context.ok():
-            if self.logger.stats()['by_topic'] == self.sent():
-                return True
+            got = self.logger.stats()['by_topic']
+            if all(got.get(t, 0) >= n for t, n in self.sent().items()):
+                return True  # (an external controller's commands are not counted here)
             self.executor.spin_once(timeout_sec=0.01)
         return False
 
@@ -232,13 +266,16 @@ class Bench:
         if self.context.ok():
             self.context.try_shutdown()
 
-    def finish(self, wall: float, sim: float, interrupted: bool) -> dict[str, Any]:
+    def finish(self, wall: float, sim: float, interrupted: bool,
+               error: str | None = None) -> dict[str, Any]:
         """Close events and the bag, shut ROS down, write summary.json."""
         self.plant.close()  # the record in progress (kept even if it cannot be sent)
         self.logger.close()
         log = self.logger.stats()
         sent = self.sent()
-        controller = self.nodes['controller'].value('controller_type')
+        own = self.nodes.get('controller')
+        controller = own.value('controller_type') if own else EXTERNAL
+        model = own.value('model') if own else None
         cycles = max(int(self.cycle()), 1)
         counters = self.plant.counters()
         self.shutdown()
@@ -248,8 +285,9 @@ class Bench:
         summary = {
             'sim_time_s': sim, 'wall_time_s': wall,
             'real_time_factor': sim / wall if wall > 0 else None,
-            'controller': controller, 'sensing': self.settings['sensing'],
-            'model': self.nodes['controller'].value('model'),
+            'controller': controller,
+            'sensing': self.settings['sensing'] if own else EXTERNAL,
+            'model': model, 'error': error,
             'plant': info['config'], 'actuator_seed': info['actuator_seed'],
             'actuator': info['actuator'], 'actuator_figures': info['actuator_figures'],
             'rpm': self.settings['rpm'], 'cycles': cycles, 'interrupted': interrupted,
@@ -300,10 +338,11 @@ def print_table(summary: dict[str, Any]) -> None:
                          f'{"FAILED" if e["missed"] else "":>9}']))
     t = summary['totals']
     seed = summary['actuator_seed']
+    how = 'an external controller' if summary['model'] is None else \
+        f'controller on the {summary["model"]} model through its {summary["sensing"]}'
     print(f'\n{summary["controller"]} at {summary["rpm"]:.0f} rpm, {summary["cycles"]} cycles, '
           f'{"nominal actuator" if seed < 0 else f"actuator seed {seed}"} of '
-          f'{Path(summary["plant"]).name}, controller on the {summary["model"]} model through '
-          f'its {summary["sensing"]}: {summary["sim_time_s"]:.3f} s simulated in '
+          f'{Path(summary["plant"]).name}, {how}: {summary["sim_time_s"]:.3f} s simulated in '
           f'{summary["wall_time_s"]:.1f} s (real-time factor '
           f'{summary["real_time_factor"] or 0:.2f})')
     for k, v in t.items():
@@ -337,7 +376,10 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as exc:
             print(f'error: {exc}', file=sys.stderr)
             return 2
-        summary = bench.run(stop)
+        summary = bench.run(stop, args.wait)
+    if summary['error']:
+        print(f'error: {summary["error"]}; bag: {summary["bag"]}', file=sys.stderr)
+        return 3
     print_table(summary)
     print(f'\nbag: {summary["bag"]}\nsummary: {run_dir / "summary.json"}')
     if summary['interrupted']:
