@@ -12,6 +12,7 @@ EXECUTABLES = {
     'bench': 'emva_ros.tools.bench:main',
     'report': 'emva_ros.tools.report:main',
     'sweep': 'emva_ros.tools.sweep:main',
+    'reindex': 'emva_ros.tools.reindex:main',
 }
 
 setup(

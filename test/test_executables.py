@@ -9,7 +9,7 @@ from support import spin_until
 
 from emva_ros.tools.ros2run import resolve
 
-NAMES = ('plant', 'reference', 'controller', 'logger', 'bench', 'report')
+NAMES = ('plant', 'reference', 'controller', 'logger', 'bench', 'report', 'sweep', 'reindex')
 
 
 def test_every_executable_is_where_ros2run_looks():
