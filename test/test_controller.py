@@ -147,6 +147,20 @@ def test_feedback_rejects_an_unmodelled_force_better_than_the_plan_alone(paper, 
     assert worst(fed) < worst(plan)
 
 
+@pytest.mark.parametrize('law', ['pid', 'lqr'])
+def test_a_valve_force_is_not_cancelled_once_the_seat_carries_it(paper, law):
+    """-40 N on the *valve* (it closes it): on a closing the valve seats first and the
+    seat takes that force; cancelling it for the armature's last millimetre braked the
+    armature into a turn-back (9-11 of 21 catches failed). Through the sensors, no
+    closing fails and every closing lands below 0.6 m/s. (PID's first openings against
+    the force do fail: that is the force's other half, not this rule's.)"""
+    plant = paper.replace(loads={'disturbance_force': -40.0})
+    events = bench(plant, law, model=paper).run(cycles_duration(5, 3000.0)).events
+    closings = [e for e in events if e.kind == 'closing']
+    assert len(closings) >= 4 and not [e.failure for e in closings if e.missed]
+    assert max(e.landing_velocity for e in closings) < 0.6
+
+
 def test_learning_slows_the_approach_of_a_mismatched_actuator(paper):
     """On an actuator drawn from the spread (seed 7, the controller on the nominal
     model) the learning law's estimated landing falls over 12 cycles toward its target,

@@ -42,6 +42,9 @@ from emva_ros.core.plan import MOTION, FlightPlan, Row, model_flight
 from emva_ros.core.reference import FlightTimes
 
 
+SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
+
+
 @functools.lru_cache(maxsize=64)
 def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
                     direction: int) -> FlightTimes:
@@ -187,7 +190,10 @@ class FeedbackLaw(PlanLaw):
         if self.path_domain and flight.shift is not None:
             self.lag += (m.v_a - row[1]) * self.period
         f = d * self.feedback(m, row, flight)  # feedback() is a downward force
-        if self.s.disturbance_rejection:
+        if self.s.disturbance_rejection and m.x_v > self.model.seat + SEAT_BAND:
+            # a force on the valve reaches the armature only while the valve is off its
+            # seat: once seated the seat carries it, and cancelling it would brake the
+            # armature's last millimetre into a turn-back
             f -= d * m.disturbance
         return f
 
