@@ -13,6 +13,7 @@ EXECUTABLES = {
     'report': 'emva_ros.tools.report:main',
     'sweep': 'emva_ros.tools.sweep:main',
     'reindex': 'emva_ros.tools.reindex:main',
+    'stand': 'emva_ros.tools.stand:main',
 }
 
 setup(
@@ -25,6 +26,7 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/studies', glob('config/studies/*.yaml')),
         (f'share/{PACKAGE}/msg_docs', glob('msg_docs/*.md')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -9,7 +9,8 @@ from support import spin_until
 
 from emva_ros.tools.ros2run import resolve
 
-NAMES = ('plant', 'reference', 'controller', 'logger', 'bench', 'report', 'sweep', 'reindex')
+NAMES = ('plant', 'reference', 'controller', 'logger', 'bench', 'report', 'sweep', 'reindex',
+         'stand')
 
 
 def test_every_executable_is_where_ros2run_looks():
