@@ -3,6 +3,8 @@ yaml.hpp/qos.cpp and its MCAP plugin (emva_ros.wire.conformance) on a bag from t
 a split bag and a bag written by the writer alone; the offered QoS recovered by rosbags."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import yaml
 from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 from rosbags.rosbag2 import Reader
@@ -94,3 +96,21 @@ def test_a_bench_bag_conforms_with_the_qos_its_publishers_offered(make_bench):
     # DDS discovery does not carry history and depth: the graph (and so rosbag2's
     # recorder) reports them unknown / 0 for every offer
     assert state[0].history == QosHistory.UNKNOWN and state[0].depth == 0
+
+
+def test_a_bench_bag_split_by_duration_and_zstd_compressed_reads_as_one(make_bench):
+    """As `ros2 bag record --max-bag-duration` with zstd chunks: several files, every one
+    closed and listed, rosbags reads them as one bag with every message."""
+    summary = make_bench('run', cycles=2, logger={'max_bag_duration': 0.02,
+                                                  'compression': 'zstd'}).run()
+    bag = summary['bag']
+    info = yaml.safe_load((Path(bag) / 'metadata.yaml').read_text())
+    files = info['rosbag2_bagfile_information']['relative_file_paths']
+    assert len(files) >= 4  # 80 ms of simulated time in 20 ms files
+    assert problems(bag) == []
+    with Reader(bag) as r:
+        assert r.message_count == sum(summary['published'].values())
+    from mcap.reader import make_reader
+    with open(Path(bag) / files[0], 'rb') as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert chunks and all(c.compression == 'zstd' for c in chunks)

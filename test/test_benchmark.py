@@ -23,3 +23,4 @@ def test_benchmark_quick_run(tmp_path):
     assert 'growth_mb' in r['memory']
     assert r['sweep']['points_per_s_1'] > 0 and r['sweep']['points_per_s_2'] > 0
     assert r['sweep']['worker_rss_mb_2'] > 0 and r['sweep']['bench_vs_point'] > 0
+    assert r['compression']['zstd']['bytes'] < r['compression']['none']['bytes']

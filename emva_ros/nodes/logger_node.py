@@ -8,7 +8,9 @@ recorded; before any, such messages wait for it): /clock ticks only every
 ``clock_period``, the stamps every control period.
 Without ``use_sim_time``: the node's (system) time, as rosbag2 records by default.
 ``recording`` starts and stops it live (each start opens a new bag); files split at
-``max_file_size``; the open chunk is flushed every ``flush_interval`` of wall time, so a
+``max_file_size`` or after ``max_bag_duration`` of log time (as ``ros2 bag record
+--max-bag-size/--max-bag-duration``), chunks optionally zstd or lz4 compressed; the
+open chunk is flushed every ``flush_interval`` of wall time, so a
 SIGKILL loses at most that much. Ctrl-C / SIGTERM / shutdown close the bag (metadata.yaml
 written).
 """
@@ -66,6 +68,10 @@ class LoggerNode(ParamNode):
         Spec('flush_interval', 0.5, 's', 0.01, 60.0,
              doc='wall time between flushes to disk (crash safety)'),
         Spec('chunk_size', 1 << 20, 'bytes', 1024, 1 << 30, doc='MCAP chunk size'),
+        Spec('max_bag_duration', 0.0, 's', 0.0, 1e9,
+             doc='split into a new .mcap after this much log time (0: never)'),
+        Spec('compression', 'none', choices=('none', 'zstd', 'lz4'),
+             doc='MCAP chunk compression (rosbag2 storage config compression)'),
     )
 
     def __init__(self, **kwargs: Any) -> None:
@@ -97,7 +103,9 @@ class LoggerNode(ParamNode):
             name = f'{name}_{len(self.bags)}'
         try:
             path = bag_path(self.value('output_dir'), name)
-            self.bag = BagWriter(path, self.value('max_file_size'), self.value('chunk_size'))
+            self.bag = BagWriter(path, self.value('max_file_size'), self.value('chunk_size'),
+                                 self.value('compression'),
+                                 int(self.value('max_bag_duration') * 1e9))
         except BagError as exc:
             self.report(str(exc))
             return

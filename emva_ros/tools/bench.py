@@ -111,6 +111,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--name', help='run folder name (default: date and time)')
     ap.add_argument('--real-time-factor', type=float, dest='real_time_factor')
     ap.add_argument('--quiet', action='store_true', help='no progress line')
+    ap.add_argument('--max-bag-size', type=int, dest='max_bag_size',
+                    help='split the bag into a new .mcap beyond this many bytes')
+    ap.add_argument('--max-bag-duration', type=float, dest='max_bag_duration',
+                    help='split the bag after this many seconds of simulated time')
+    ap.add_argument('--compression', choices=('none', 'zstd', 'lz4'),
+                    help='MCAP chunk compression')
     return ap.parse_args(argv)
 
 
@@ -137,7 +143,8 @@ class Bench:
         if not self.external:
             params['controller'].update(controller_type=settings['controller'],
                                         sensing=settings['sensing'])
-        params['logger'].update(output_dir=str(run_dir), bag_name='bag')
+        params['logger'].update(output_dir=str(run_dir), bag_name='bag',
+                                **settings.get('logger', {}))
         for name, p in params.items():  # the plant publishes /clock; the others follow it
             p.setdefault('use_sim_time', name != 'plant')
         self.context = rclpy.Context()
@@ -367,6 +374,10 @@ def main(argv: list[str] | None = None) -> int:
     if run_dir.exists():
         print(f'error: {run_dir} exists: results are never overwritten', file=sys.stderr)
         return 2
+    logger = {k: v for k, v in (('max_file_size', args.max_bag_size),
+                                ('max_bag_duration', args.max_bag_duration),
+                                ('compression', args.compression)) if v is not None}
+    settings['logger'] = logger
     run_dir.mkdir(parents=True)
     # SIGINT or SIGTERM raise Stopped in the executor's callbacks (a busy EventsExecutor
     # does not return to check a flag): run() stops, closes the bag, writes the summary

@@ -95,7 +95,7 @@ def bench_in_process(cycles: float, rpm: float = 3000.0) -> dict:
     return {'sim_time_s': summary['sim_time_s'], 'wall_time_s': summary['wall_time_s'],
             'real_time_factor': summary['real_time_factor'],
             'steps_per_s': summary['control_steps'] / summary['wall_time_s'],
-            'messages_recorded': summary['bag_messages'],
+            'messages_recorded': summary['bag_messages'], 'bag': summary['bag'],
             'messages_lost': sum(summary['published'].values()) - summary['bag_messages'],
             'rss_mb': psutil.Process().memory_info().rss / 2**20}
 
@@ -229,6 +229,29 @@ def logger_alone(messages: int) -> dict:
         rclpy.shutdown(context=ctx)
 
 
+def compression(cycles: int) -> dict:
+    """A bench bag's messages written again with no, zstd and lz4 chunk compression:
+    write throughput [msg/s] and file size, against no compression in the same run."""
+    from emva_ros.wire.bag import BagWriter
+    from emva_ros.wire.reindex import read_complete
+    bench = bench_in_process(cycles)
+    msgs = [m for f in sorted(Path(bench['bag']).glob('*.mcap')) for m in read_complete(f)]
+    out: dict = {'messages': len(msgs)}
+    for kind in ('none', 'zstd', 'lz4'):
+        tmp = Path(tempfile.mkdtemp()) / 'b'
+        t0 = time.perf_counter()
+        w = BagWriter(tmp, compression=kind)
+        for topic, msgtype, _, t, data in msgs:
+            if topic not in w.topics:
+                w.add_topic(topic, msgtype)
+            w.write(topic, t, data)
+        w.close()
+        dt = time.perf_counter() - t0
+        out[kind] = {'messages_per_s': len(msgs) / dt,
+                     'bytes': sum(f.stat().st_size for f in tmp.glob('*.mcap'))}
+    return out
+
+
 def memory(cycles: int) -> dict:
     """Peak RSS of a bench process, and its growth from a run to one 10x longer."""
     code = ('import resource, sys; from emva_ros.tools.benchmark import bench_in_process; '
@@ -316,8 +339,17 @@ def run(quick: bool) -> dict:
     res['plant_core'] = plant_core(100 if quick else 1000)
     res['logger'] = logger_alone(2000 if quick else 50000)
     res['memory'] = memory(1 if quick else 5)
+    res['compression'] = compression(1 if quick else 5)
     res['sweep'] = sweep_scaling(8 if quick else 40, 1 if quick else 5, 1 if quick else 3)
     return res
+
+
+def compression_row(c: dict, kind: str) -> tuple[str, str, str]:
+    """A row of the table for one chunk compression, against none."""
+    k, none = c[kind], c['none']
+    return (f'bag writer, {kind} chunks', f"{k['messages_per_s']:.0f} msg/s, "
+            f"{k['bytes'] / 2**20:.1f} MB", f"{k['messages_per_s'] / none['messages_per_s']:.2f}"
+            f" of none's speed, {k['bytes'] / none['bytes']:.2f} of its size")
 
 
 def print_table(r: dict) -> None:
@@ -342,6 +374,7 @@ def print_table(r: dict) -> None:
         ('logger alone', f"{lg['messages_per_s']:.0f} msg/s", f"{lg['lost']} lost of {lg['sent']}"),
         ('bench peak memory', f"{mem['peak_rss_mb_short']:.0f} MB ({mem['cycles_short']} cycles)",
          f"{mem['growth_mb']:+.1f} MB at {mem['cycles_long']} cycles"),
+        *[compression_row(r['compression'], k) for k in ('none', 'zstd', 'lz4')],
         ('sweep, LocalCluster, 1 worker', f"{sw['points_per_s_1']:.2f} points/s "
          f"({sw['cycles']} cycles each)", f"1.00 (baseline); worker {sw['worker_rss_mb_1']:.0f}"
          ' MB'),

@@ -34,7 +34,9 @@ NODES = ('logger', 'plant', 'reference', 'controller')
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog='stand', description=__doc__.split('\n')[0])
-    ap.add_argument('--controller', choices=CONTROLLER_TYPE.choices, default='pid')
+    ap.add_argument('--controller', choices=CONTROLLER_TYPE.choices + ('external',),
+                    default='pid', help="a flight law, or 'external': start no controller "
+                    '(yours answers; msg_docs/controller_interface.md)')
     ap.add_argument('--rpm', type=float, default=3000.0)
     ap.add_argument('--out', default='runs', help='the bag goes to <out>/<date_time>/')
     ap.add_argument('--params', default='nodes.yaml', help='the nodes\' parameter file')
@@ -51,8 +53,9 @@ def commands(args: argparse.Namespace, bag_dir: Path) -> dict[str, list[str]]:
            'reference': {'config': args.plant, 'rpm': args.rpm},
            'controller': {'config': args.plant, 'controller_type': args.controller},
            'logger': {'output_dir': str(bag_dir.parent), 'bag_name': bag_dir.name}}
+    nodes = [n for n in NODES if n != 'controller' or args.controller != 'external']
     return {n: [str(resolve('emva_ros', n)), '--ros-args', '--params-file', params]
-            + [a for k, v in own[n].items() for a in ('-p', f'{k}:={v}')] for n in NODES}
+            + [a for k, v in own[n].items() for a in ('-p', f'{k}:={v}')] for n in nodes}
 
 
 def relay(name: str, stream, out) -> None:
@@ -67,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     isolate_dds()
     run = Path(args.out) / datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
     bag = run / 'bag'
-    print(f'stand: {", ".join(NODES)} (ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}); '
+    started = [n for n in NODES if n != 'controller' or args.controller != 'external']
+    print(f'stand: {", ".join(started)} (ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}); '
           f'bag: {bag}; Ctrl-C to stop', file=sys.stderr, flush=True)
     procs: dict[str, subprocess.Popen] = {}
     failed: list[str] = []
@@ -87,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
                   'the others', file=sys.stderr, flush=True)
         sig = stop.signum or signal.SIGINT
         for name in reversed(NODES):  # the logger last: it records the others' last words
-            if procs[name].poll() is None:
+            if name in procs and procs[name].poll() is None:
                 procs[name].send_signal(sig)
                 try:
                     procs[name].wait(timeout=15)

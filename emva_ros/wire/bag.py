@@ -122,9 +122,12 @@ class BagWriter:
     """Write serialized messages into a rosbag2 MCAP bag directory."""
 
     def __init__(self, path: str | os.PathLike, max_file_size: int = 0,
-                 chunk_size: int = 1 << 20, compression: str = 'none') -> None:
+                 chunk_size: int = 1 << 20, compression: str = 'none',
+                 max_duration_ns: int = 0) -> None:
         self.path = Path(path)
         self.max_file_size, self.chunk_size = max_file_size, chunk_size
+        self.max_duration_ns = max_duration_ns
+        self._file_t0: int | None = None  # first log time in the open file
         self.compression = compression
         try:
             self.path.mkdir(parents=True, exist_ok=False)
@@ -188,7 +191,10 @@ class BagWriter:
         w = self.file.writer
         w.add_message(t.channel_id, log_time_ns, data, log_time_ns)
         t.count += 1
-        if self.max_file_size and w.end + len(w.chunk) >= self.max_file_size:
+        if self._file_t0 is None:
+            self._file_t0 = log_time_ns
+        if (self.max_file_size and w.end + len(w.chunk) >= self.max_file_size) or (
+                self.max_duration_ns and log_time_ns - self._file_t0 >= self.max_duration_ns):
             self.split()
 
     def flush(self) -> None:
@@ -198,6 +204,7 @@ class BagWriter:
 
     def split(self) -> None:
         """Close the current file and continue in a new one; rewrite metadata.yaml."""
+        self._file_t0 = None
         self._close_file()
         self._write_metadata()
         self._open_file()
