@@ -125,12 +125,19 @@ def test_live_controller_swap_through_the_parameter_service(make_bench):
                    what=f'1 ms into the {phase}')
         assert ctl.phase == phase
 
+    def applied(name):  # the law is prepared off the loop, in effect at a period after
+        spin_until(bench.executor, lambda: ctl.law.name == name, timeout=30,
+                   what=f'{name} in effect')
+        return ctl.switches[-1].t
+
     run_until(1.0)
     fly('opening')
     result = set_type('lqr')
     assert result.successful
-    t_lqr = bench.plant.sim_time
-    assert ctl_node.ctl.blend is not None  # mid-flight: the demand is being blended
+    t_set = bench.plant.sim_time
+    t_lqr = applied('lqr')
+    assert t_lqr - t_set < 1e-3  # plans shared with pid: ready within a millisecond
+    assert ctl.phase == 'opening' and ctl.blend is not None  # mid-flight: blended
     run_until(2.0)
     fly('closing')
     bad = set_type('bogus')
@@ -138,21 +145,22 @@ def test_live_controller_swap_through_the_parameter_service(make_bench):
     assert ctl_node.ctl.law.name == 'lqr' and ctl_node.value('controller_type') == 'lqr'
     result = set_type('open_loop')
     assert result.successful
-    t_ol = bench.plant.sim_time
-    assert ctl.blend is not None
+    t_ol = applied('open_loop')
+    assert ctl.phase == 'closing' and ctl.blend is not None
     run_until(6.0)
     summary = bench.finish(0.0, 0.0, False)
     assert [s.new for s in ctl_node.ctl.switches] == ['lqr', 'open_loop']
-    switch_events = read_bag(Path(summary['bag']))['/emva/controller_events']
-    assert len(switch_events) == 2
+    events = [json.loads(raw[8:].split(b'\x00')[0]) for raw in
+              read_bag(Path(summary['bag']))['/emva/controller_events']]
+    assert [e['kind'] for e in events] == ['applied', 'switch'] * 2
     # after the return to open loop every transition is caught
     late = [e for e in summary['events'] if e['command_time_s'] > t_ol + 0.005]
     assert len(late) >= 4 and not any(e['missed'] for e in late)
     # the valve kept moving in every cycle
     cycles = {e['cycle'] for e in summary['events'] if e['transition_time_ms'] is not None}
     assert cycles >= set(range(1, 6))  # the bench starts at 540 deg: the first is cycle 1
-    assert ctl.switches[0].t == pytest.approx(t_lqr, abs=2e-4)
-    assert ctl.switches[1].t == pytest.approx(t_ol, abs=2e-4)
+    assert [e['t'] for e in events if e['kind'] == 'switch'] == pytest.approx(
+        [t_lqr, t_ol], abs=2e-4)
 
 
 def test_bad_commands_are_rejected_or_clamped_and_reported(make_bench):
@@ -308,3 +316,30 @@ def test_a_second_actuator_design_runs_end_to_end(make_bench):
     assert summary['actuator']['mechanics']['lift'] == 0.008
     bag = read_bag(Path(summary['bag']))
     assert {t: len(m) for t, m in bag.items()} == summary['published']
+
+
+def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
+    """hold_current re-plans both flights (about a second each): the set returns at
+    once, the plan is made in a thread while the loop keeps stepping on the present law,
+    and the new value is in effect from a period after (controller_events 'applied')."""
+    from rclpy.parameter import Parameter
+    bench = make_bench('replan', controller='pid', cycles=40)
+    ctl_node = bench.nodes['controller']
+    events = []
+    from std_msgs.msg import String
+    ctl_node.create_subscription(String, 'emva/controller_events',
+                                 lambda m: events.append(json.loads(m.data)), 10)
+    done = bench.plant.stop_at_cycle(40)
+    spin_until(bench.executor, lambda: bench.cycle() >= 1.0, timeout=60, what='cycle 1')
+    hold = ctl_node.ctl.settings.hold_current
+    t0 = time.monotonic()
+    result = ctl_node.set_parameters([Parameter('hold_current', value=hold * 1.1)])[0]
+    assert result.successful and time.monotonic() - t0 < 0.5  # not the re-plan's time
+    steps0 = bench.plant.gate.steps
+    spin_until(bench.executor, lambda: any(e['kind'] == 'applied' for e in events),
+               timeout=60, what='the new plan in effect')
+    applied = next(e for e in events if e['kind'] == 'applied')
+    assert applied['parameters'] == ['hold_current'] and applied['prepared_in_s'] > 0.2
+    assert bench.plant.gate.steps - steps0 > 100  # it kept stepping meanwhile
+    assert ctl_node.ctl.settings.hold_current == pytest.approx(hold * 1.1)
+    assert not done.done()

@@ -69,18 +69,23 @@ class ValveController:
         self.switches: list[SwitchRecord] = []
         self.finished: list[tuple[str, Flight]] = []  # (law, flight) ended; drained by users
 
-    def _make_law(self, name: str, settings: ControllerSettings) -> FlightLaw:
-        """A ready law: slow set-up (flight plans, predicted leads) is done here."""
+    def _make_law(self, name: str, settings: ControllerSettings,
+                  ready: bool = True) -> FlightLaw:
+        """A law (its gains designed and checked); with ``ready`` its slow set-up (flight
+        plans, predicted leads) done too, else left to ``law.prepare()``."""
         if name not in LAW_CLASSES:
             raise ValueError(f'controller_type must be one of {list(LAWS)}, got {name!r}')
         law = LAW_CLASSES[name](self.p, settings, self.period)
-        law.prepare()
+        if ready:
+            law.prepare()
         return law
 
     # -- live changes -------------------------------------------------------------------
-    def prepare(self, name: str, **changes: Any) -> tuple[ControllerSettings, FlightLaw]:
-        """The settings and the ready law (slow set-up done) of a swap to ``name`` and/or
-        a change of settings, not yet in effect; ``ValueError`` if they cannot be built.
+    def prepare(self, name: str, ready: bool = True, **changes: Any
+                ) -> tuple[ControllerSettings, FlightLaw]:
+        """The settings and the law (with ``ready``, its slow set-up done; else the caller
+        runs ``law.prepare()``, e.g. off the control loop) of a swap to ``name`` and/or a
+        change of settings, not yet in effect; ``ValueError`` if they cannot be built.
         A law used before with the same settings is resumed with what it learned; one
         rebuilt for new settings takes over what its predecessor learned where it can."""
         settings = replace(self.settings, **changes).for_actuator(self.actuator) if changes \
@@ -88,7 +93,7 @@ class ValveController:
         old = self.laws.get(name)
         if old is not None and old.s == settings:
             return settings, old
-        law = self._make_law(name, settings)
+        law = self._make_law(name, settings, ready)
         if old is not None:
             law.adopt(old)
         return settings, law

@@ -20,6 +20,8 @@ that diverged (and fell back to the last good state) on emva/faults.
 from __future__ import annotations
 
 import json
+import threading
+import time
 from typing import Any
 
 from sensor_msgs.msg import JointState
@@ -72,6 +74,9 @@ class ControllerNode(ParamNode):
         self.encoder = JointStateEncoder(schema.COMMAND_LAYOUT.joints)
         self.cmd = b''  # the last command sent (serialized)
         self._next_law = None  # a law validated by a parameter set, applied after it
+        self._ready: list = []  # laws prepared off the loop, for the next period
+        self._ready_lock = threading.Lock()
+        self._preparing = 0
         self.refusal: str | None = None  # why this controller does not answer the plant
         self.pub = self.publisher(JointState, schema.COMMAND, LOOP_QOS)
         self.pub_events = self.publisher(String, schema.CONTROLLER_EVENTS, EVENT_QOS)
@@ -113,25 +118,63 @@ class ControllerNode(ParamNode):
                    if k in SETTINGS and v != getattr(self.ctl.settings, SETTINGS[k])}
         try:
             from_values(ObserverSettings, values)
-            self._next_law = self.ctl.prepare(values['controller_type'], **changed)
+            self._next_law = self.ctl.prepare(values['controller_type'], ready=False,
+                                              **changed)
         except ValueError as exc:
             return str(exc)
         return None
 
     def apply(self, changes: dict[str, Any]) -> None:
+        """Checked values: the law's slow set-up (flight plans) runs in a thread, off the
+        control loop; the loop keeps answering with the present law and puts the new one
+        in effect at the first period after it is ready (``install_ready``)."""
         if any(k.startswith('observer.') for k in changes):
             self.restart_estimator()
         prepared, self._next_law = self._next_law, None
         if prepared is None:
             return
-        old = self.ctl.law.name
-        t = self.state_time()
-        self.ctl.install(prepared, t)
-        name = self.ctl.law.name
-        if name != old:
-            self.pub_events.publish(json_msg({'t': t, 'kind': 'switch', 'from': old,
-                                              'to': name, 'phase': self.ctl.phase}))
-            self.get_logger().info(f'controller {old} -> {name} at t={t:.6f} s')
+        self._preparing += 1
+        threading.Thread(target=self._prepare, args=(prepared, time.monotonic(), changes),
+                         name='prepare_law', daemon=True).start()
+
+    def _prepare(self, prepared, started: float, changes: dict[str, Any]) -> None:
+        """(In a thread.) The law's set-up; the result for the loop to take."""
+        try:
+            prepared[1].prepare()
+            error = None
+        except ValueError as exc:
+            error = str(exc)
+        with self._ready_lock:
+            self._ready.append((prepared, error, time.monotonic() - started, changes))
+
+    def install_ready(self) -> None:
+        """At a period: put in effect a law whose set-up is done, and say so on
+        /emva/controller_events (``applied``, and ``switch`` for a new law; ``refused``
+        with the reason if its set-up failed: the present law stays)."""
+        with self._ready_lock:
+            ready, self._ready = self._ready, []
+        for prepared, error, waited, changes in ready:
+            self._preparing -= 1
+            t = self.state_time()
+            names = sorted(changes)
+            if error is not None:
+                self.pub_events.publish(json_msg({'t': t, 'kind': 'refused',
+                                                  'parameters': names, 'reason': error}))
+                self.get_logger().error(f'{", ".join(names)}: {error}; the present law stays')
+                continue
+            old = self.ctl.law.name
+            self.ctl.install(prepared, t)
+            name = self.ctl.law.name
+            self.pub_events.publish(json_msg({'t': t, 'kind': 'applied', 'parameters': names,
+                                              'law': name, 'prepared_in_s': waited}))
+            if name != old:
+                self.pub_events.publish(json_msg({'t': t, 'kind': 'switch', 'from': old,
+                                                  'to': name, 'phase': self.ctl.phase}))
+                self.get_logger().info(f'controller {old} -> {name} at t={t:.6f} s')
+
+    def pending_changes(self) -> int:
+        """Parameter changes whose law is still being prepared."""
+        return self._preparing
 
     def restart_estimator(self) -> None:
         """A new estimator for new settings, started from the present estimate's pose."""
@@ -195,6 +238,8 @@ class ControllerNode(ParamNode):
         except ValueError as exc:
             self.get_logger().error(str(exc), throttle_duration_sec=1.0)
             return
+        if self._ready:
+            self.install_ready()
         m = self.estimator.update(seen, ns * 1e-9)
         vu, vl = self.ctl.step(m, valve_open, r)
         self.cmd = self.encoder.encode(ns, effort=(vu, vl))
