@@ -35,7 +35,7 @@ def section(name: str, folder: Path) -> list[str]:
     rows = Journal(folder).rows()
     frame = table(rows, study)
     by = [n for n in ('controller', 'rpm', 'fault.supply_scale',
-                      'plant.loads.disturbance_force') if n in study.varied]
+                      'plant.loads.disturbance_force') if n in study.grid]
     g = group_summary(frame, by)
     late = int(frame['timing_problem'].notna().sum())
     lines = [f'## {study.name}: {study.source.split("/")[-1]}', '',
