@@ -57,4 +57,5 @@ def test_nodes_and_the_bench_declare_the_core_specs_not_copies():
         spec_of(EngineSettings, 'rpm')
     assert {s.name: s for s in PlantNode.SPECS}['real_time_factor'] == \
         SETTINGS['real_time_factor'] == spec_of(RigSettings, 'real_time_factor')
-    assert SETTINGS['controller'].choices == by_name['controller_type'].choices
+    # the bench's laws are the node's, plus 'external' (a controller node you start)
+    assert SETTINGS['controller'].choices == by_name['controller_type'].choices + ('external',)
