@@ -5,11 +5,9 @@ current, hold. A tutorial for msg_docs/controller_interface.md, standard message
     ros2 run emva_ros bench --controller external &     # note its ROS_DOMAIN_ID
     ROS_DOMAIN_ID=<that id> python examples/pd_controller.py
 
-It reads what a real controller measures (/emva/sensors: armature position, coil
-currents, supply), the engine reference (/emva/reference) and the plant's control period
-(/emva/plant_info), and answers each /emva/sensors with /emva/command stamped with the
-same t_k. Its numbers are the design's (config/paper.yaml through core/actuator.py), as a
-datasheet would give them; it never reads the plant's true state.
+It reads what a real controller measures (/emva/sensors), the engine reference and the
+plant's datasheet (/emva/plant_info), and answers each /emva/sensors with /emva/command
+stamped with its t_k. Its numbers are the design's (config/paper.yaml), never the truth.
 """
 import json
 import math
@@ -39,7 +37,7 @@ HALF_STROKE = 4.35e-3       # m: the armature's faces at -+ this (from the desig
 
 class PdController(Node):
     def __init__(self) -> None:
-        super().__init__('pd_controller', parameter_overrides=[])
+        super().__init__('pd_controller')
         self.period = None      # from /emva/plant_info, with the driver's rated supply
         self.supply_max = 0.0
         self.trajectory = None  # the newest /emva/reference
@@ -88,8 +86,7 @@ class PdController(Node):
         self.pending = None
         names = list(msg.name)
         x = msg.position[names.index('armature')]
-        i_up, i_low = msg.position[names.index('upper_coil')], msg.position[names.index(
-            'lower_coil')]
+        i_up, i_low = (msg.position[names.index(c)] for c in ('upper_coil', 'lower_coil'))
         # the measured supply (it sags), never above the driver's rating (it is noisy)
         supply = min(msg.position[names.index('supply')], self.supply_max)
         self.estimate(x, t)
@@ -141,17 +138,9 @@ class PdController(Node):
         return min(max(v, -supply), supply)
 
 
-def main() -> None:
+if __name__ == '__main__':
     rclpy.init()
-    node = PdController()
     try:
-        rclpy.spin(node)
+        rclpy.spin(PdController())
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-if __name__ == '__main__':
-    main()
