@@ -109,11 +109,12 @@ def test_halving_the_steps_changes_no_landing_or_seating_speed_by_2_percent(pape
         pl.reset('closed', current_upper=sim.controller.settings.hold_current, t0=1e-3)
         ref = EngineReference(sim.reference.settings, START_CRANK_DEG, t0=1e-3)
         rig = Rig(pl)
+        events = []
         for v in volts:
-            rig.advance(v, ref.sample())
+            events += rig.advance(v, ref.sample()).events
             ref.step(pl.period)
-        rig.close()
-        return [(e.landing_velocity, e.seating_velocity) for e in rig.events]
+        events += rig.close()
+        return [(e.landing_velocity, e.seating_velocity) for e in events]
     s = paper.solver
     base = replay(paper)
     fine = replay(paper.replace(solver={'substeps': 2 * s.substeps,

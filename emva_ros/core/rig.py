@@ -61,7 +61,6 @@ class Rig:
         self.plant = plant
         self.sensors = SensorModel(sensors, plant.period)
         self.detector = EventDetector(plant.params.mechanics.lift)
-        self.events: list[ValveEvent] = []
 
     def advance(self, volts: tuple[float, float], ref: ReferenceSample | None) -> Step:
         """One period with coil voltages [V] held and the reference of its start (its
@@ -71,7 +70,6 @@ class Rig:
         impacts = self.plant.step(volts[0], volts[1], p_cyl)
         s = self.plant.signals(cylinder_pressure=p_cyl)
         events = [] if ref is None else self.detector.update(sample(self.plant, s, ref), impacts)
-        self.events += events
         return Step(impacts, s, self.read(s), events)
 
     def signals(self, ref: ReferenceSample | None) -> Signals:
@@ -88,9 +86,7 @@ class Rig:
 
     def close(self) -> list[ValveEvent]:
         """End of run: close the event record in progress."""
-        events = self.detector.flush()
-        self.events += events
-        return events
+        return self.detector.flush()
 
 
 def sample(plant: Plant, s: Signals, ref: ReferenceSample) -> Sample:
