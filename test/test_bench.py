@@ -113,6 +113,7 @@ def test_live_controller_swap_through_the_parameter_service(make_bench):
         return fut.result().results[0]
 
     ctl = ctl_node.ctl
+    ctl.prepare('open_loop')  # its leads flown once now: the swap to it is then instant
 
     def run_until(cycle):
         spin_until(bench.executor, lambda: bench.cycle() >= cycle, timeout=60,
@@ -340,6 +341,10 @@ def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
                timeout=60, what='the new plan in effect')
     applied = next(e for e in events if e['kind'] == 'applied')
     assert applied['parameters'] == ['hold_current'] and applied['prepared_in_s'] > 0.2
-    assert bench.plant.gate.steps - steps0 > 100  # it kept stepping meanwhile
+    steps = bench.plant.gate.steps - steps0
+    print(f'{steps} periods stepped in {applied["prepared_in_s"]:.2f} s of preparation')
+    # it kept stepping meanwhile (a set-up in the callback stepped none): slower, as the
+    # set-up shares the interpreter (measured about 750 periods/s against about 6000)
+    assert steps > 200 * applied['prepared_in_s']
     assert ctl_node.ctl.settings.hold_current == pytest.approx(hold * 1.1)
     assert not done.done()
