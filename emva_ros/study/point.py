@@ -23,6 +23,7 @@ from typing import Any, Iterator
 import numpy as np
 import yaml
 
+from emva_ros.core.bench_config import load_settings, node_parameters
 from emva_ros.core.faults import Faults
 from emva_ros.core.flight import ControllerSettings
 from emva_ros.core.observer import ObserverSettings
@@ -44,7 +45,6 @@ class PointSetup:
     """What a point runs: the bench settings, node values, design and actuator."""
 
     def __init__(self, study: Study, inputs: dict[str, Any]) -> None:
-        from emva_ros.tools.bench import load_settings, node_parameters
         self.settings = load_settings(study.base)
         self.nodes = node_parameters(self.settings['parameters'])
         self.inputs = {k: v for k, v in inputs.items() if k != 'point'}
