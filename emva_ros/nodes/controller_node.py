@@ -20,7 +20,6 @@ that diverged (and fell back to the last good state) on emva/faults.
 from __future__ import annotations
 
 import json
-import sys
 import threading
 import time
 from typing import Any
@@ -55,9 +54,6 @@ NODE_SPECS = (
     Spec('manual_open', False, doc='open command when no reference node runs'),
 )
 SETTINGS = field_names(ControllerSettings)  # parameter name -> settings field
-
-
-PREPARE_SWITCH = 5e-5  # s: the interpreter's thread switch interval during a law set-up
 
 
 class ControllerNode(ParamNode):
@@ -142,19 +138,13 @@ class ControllerNode(ParamNode):
                          name='prepare_law', daemon=True).start()
 
     def _prepare(self, prepared, started: float, changes: dict[str, Any]) -> None:
-        """(In a thread.) The law's set-up; the result for the loop to take. Python
-        hands the interpreter between threads every ``switchinterval`` (5 ms by default):
-        the loop's callbacks would wait that long each, so while a set-up runs the
-        interval is cut to PREPARE_SWITCH and the loop keeps most of its pace."""
-        interval = sys.getswitchinterval()
-        sys.setswitchinterval(PREPARE_SWITCH)
+        """(In a thread.) The law's set-up; the result for the loop to take. It shares
+        the interpreter with the loop, which steps on meanwhile, slower."""
         try:
             prepared[1].prepare()
             error = None
         except ValueError as exc:
             error = str(exc)
-        finally:
-            sys.setswitchinterval(interval)
         with self._ready_lock:
             self._ready.append((prepared, error, time.monotonic() - started, changes))
 
