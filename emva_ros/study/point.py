@@ -20,10 +20,10 @@ import traceback
 from pathlib import Path
 from typing import Any, Iterator
 
-import numpy as np
 import yaml
 
 from emva_ros.core.bench_config import load_settings, node_parameters
+from emva_ros.core.events import percentile
 from emva_ros.core.faults import Faults
 from emva_ros.core.flight import ControllerSettings
 from emva_ros.core.observer import ObserverSettings
@@ -226,7 +226,7 @@ def figures(events: list[dict[str, Any]], warmup: int, cycles: int,
                      ('transition_{}_ms', values('transition_time', 1e3)),
                      ('timing_{}_deg', values('timing_error_deg', absolute=True))):
         for stat, q in zip(STAT, (50, 95, 100)):
-            out[name.format(stat)] = float(np.percentile(xs, q)) if xs else None
+            out[name.format(stat)] = percentile(xs, q)
     out['energy_per_cycle_j'] = sum(e['energy'] or 0.0 for e in scored) / cycles
     out['failed_catches'] = sum(bool(e['missed']) for e in scored)
     out['events'] = len(scored)
