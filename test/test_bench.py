@@ -35,6 +35,11 @@ def test_closed_loop_five_cycles_and_the_bag_holds_every_message(make_bench):
     bag = read_bag(Path(summary['bag']))
     assert {t: len(m) for t, m in bag.items()} == summary['published']
     assert len(bag['/emva/valve_events']) == 10
+    # summary.json (events streamed into it) and events.jsonl (one line as each closed)
+    on_disk = json.loads((bench.run_dir / 'summary.json').read_text())
+    assert on_disk['events'] == summary['events'] and on_disk['totals'] == summary['totals']
+    lines = Path(summary['events_file']).read_text().splitlines()
+    assert [json.loads(x) for x in lines] == summary['events'] and summary['event_count'] == 10
     assert summary['published']['/emva/state'] >= summary['control_steps']
     clock_ticks = summary['sim_time_s'] / 1e-3  # clock_period 1 ms
     assert abs(summary['published']['/clock'] - clock_ticks) <= 2
@@ -348,3 +353,53 @@ def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
     assert steps > 20
     assert ctl_node.ctl.settings.hold_current == pytest.approx(hold * 1.1)
     assert not done.done()
+
+
+def test_a_bag_from_batches_is_the_per_period_recording_byte_for_byte(make_bench, tmp_path,
+                                                                      monkeypatch):
+    """The same run recorded twice: by the bench's logger from emva/batch and by a second
+    logger (made just before the plant, as the bench's is) subscribed to every per-period
+    topic. Every topic holds the same messages, byte for byte, at the same log times."""
+    from rclpy.parameter import Parameter
+
+    from emva_ros.nodes import logger_node
+    made = []
+
+    def two_loggers(**kwargs):
+        made.append(real(
+            context=kwargs['context'], namespace='per_period', parameter_overrides=[
+                Parameter('batched', value=False), Parameter('use_sim_time', value=True),
+                Parameter('output_dir', value=str(tmp_path)),
+                Parameter('bag_name', value='direct')]))
+        return real(**kwargs)
+    real = logger_node.LoggerNode
+    monkeypatch.setattr(logger_node, 'LoggerNode', two_loggers)
+    bench = make_bench('run', cycles=2)
+    other = made[0]
+    bench.executor.add_node(other)
+    drain = bench.drain
+
+    def drain_both(timeout: float = 5.0) -> bool:
+        done = drain(timeout)
+        spin_until(bench.executor, lambda: other.written >= bench.logger.written, timeout=30,
+                   what='the per-period logger to catch up')
+        other.close()
+        return done
+    bench.drain = drain_both
+    summary = bench.run()
+    assert bench.logger.batched == {'/emva/state', '/emva/sensors', '/emva/forces',
+                                    '/emva/command'}
+    assert not other.batched
+
+    def messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+        out: dict[str, list[tuple[int, bytes]]] = {}
+        with AnyReader([path]) as reader:
+            for conn, t, raw in reader.messages():
+                out.setdefault(conn.topic, []).append((t, bytes(raw)))
+        return out
+    batched, direct = messages(Path(summary['bag'])), messages(tmp_path / 'direct')
+    assert sorted(batched) == sorted(direct)
+    for topic in batched:
+        assert batched[topic] == direct[topic], topic
+    assert len(batched['/emva/state']) == summary['published']['/emva/state'] > 700
+    assert len(batched['/emva/valve_events']) == 4

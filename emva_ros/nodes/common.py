@@ -35,6 +35,9 @@ LOOP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 # Events: reliable, deeper queue (bursty, all must be recorded).
 EVENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
+# emva/batch: reliable, a second of batches kept for a logger that falls behind.
+BATCH_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                       history=HistoryPolicy.KEEP_LAST)
 # Recording: reliable, keep everything until written (a recorder loses nothing).
 RECORD_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_ALL)
@@ -113,17 +116,21 @@ class ParamNode(Node):
             raise ConfigError(where, why.split(': ', 1)[0], why.split(': ', 1)[-1])
         self._started = True
 
-    def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> 'CountingPublisher':
-        """A publisher that counts what it sends (``self.sent[absolute topic]``)."""
-        return CountingPublisher(self.create_publisher(msg_type, topic, qos), self.sent,
-                                 self.resolve_topic_name(topic))
+    def publisher(self, msg_type: type, topic: str, qos: QoSProfile,
+                  **kwargs: Any) -> 'CountingPublisher':
+        """A publisher that counts what it sends (``self.sent[absolute topic]``); keyword
+        arguments go to ``create_publisher`` (e.g. ``event_callbacks``)."""
+        return CountingPublisher(self.create_publisher(msg_type, topic, qos, **kwargs),
+                                 self.sent, self.resolve_topic_name(topic))
 
     def joint_state_subscription(self, topic: str, callback: Callable[[Joints], None],
-                                 qos: QoSProfile) -> Any:
+                                 qos: QoSProfile,
+                                 tap: Callable[[bytes], None] | None = None) -> Any:
         """Subscribe to a JointState loop topic, decoded by ``emva_ros.wire.cdr`` (no rclpy
-        message objects: see there); an undecodable message is logged and dropped."""
+        message objects: see there); an undecodable message is logged and dropped.
+        ``tap`` (if given) sees every message's bytes first."""
         return self._decoded_subscription(JointState, topic, JointStateDecoder(), callback,
-                                          qos)
+                                          qos, tap)
 
     def reference_subscription(self, track: ReferenceTrack[ReferenceSample],
                                presence: PublisherPresence, then: Callable[[], None]) -> Any:
@@ -143,8 +150,11 @@ class ParamNode(Node):
                                           JointTrajectoryDecoder(), on_points, LOOP_QOS)
 
     def _decoded_subscription(self, msg_type: type, topic: str, decode: Callable[[bytes], Any],
-                              callback: Callable[[Any], None], qos: QoSProfile) -> Any:
+                              callback: Callable[[Any], None], qos: QoSProfile,
+                              tap: Callable[[bytes], None] | None = None) -> Any:
         def on_data(data: bytes) -> None:
+            if tap is not None:
+                tap(data)
             try:
                 decoded = decode(data)
             except (ValueError, struct.error) as exc:
@@ -243,6 +253,22 @@ def json_msg(payload: dict) -> String:
                                   default=float))
 
 
+def settle(node: Node, timeout: float = 1.0) -> None:
+    """Before a node goes: wait (at most ``timeout`` s in all) until every reliable
+    subscriber acknowledged what its publishers sent. A subscriber in another process (a
+    logger) otherwise loses the last messages when the publisher is destroyed."""
+    from rclpy.duration import Duration
+    end = time.monotonic() + timeout
+    for pub in node.publishers:
+        left = end - time.monotonic()
+        if left <= 0 or not rclpy.ok(context=node.context):
+            return
+        try:
+            pub.wait_for_all_acked(Duration(seconds=left))
+        except Exception:  # noqa: BLE001 - best effort on the way out (rmw without acks)
+            return
+
+
 def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
     """Standard entry point: init, build, spin, clean shutdown; config errors in one line
     (exit 2). SIGINT or SIGTERM stops it cleanly (the node's ``close`` runs: a bag is
@@ -269,6 +295,7 @@ def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
                     close = getattr(node, 'close', None)
                     if close:
                         close()
+                    settle(node)
                     executor.shutdown()
                     node.destroy_node()
                     # the EventsExecutor's destructor shuts it down again: let it run

@@ -7,6 +7,13 @@ without one the newest simulated time the logger knows (its clock, or the newest
 recorded; before any, such messages wait for it): /clock ticks only every
 ``clock_period``, the stamps every control period.
 Without ``use_sim_time``: the node's (system) time, as rosbag2 records by default.
+With ``batched`` (the default) the per-period topics (emva/state, sensors, forces,
+command) come from the plant's emva/batch, one message per clock_period
+(msg_docs/batch.md), when a plant publishes one (the first batch, or a batch publisher
+seen with the topic's, decides; with none, the topic is subscribed to as any other). Each
+entry is written as the message it carries, at the log time it carries (under
+``use_sim_time``; else at the batch's arrival): the bag is the one a per-period
+subscription records, and the loop pays one delivery a millisecond for it.
 ``recording`` starts and stops it live (each start opens a new bag); files split at
 ``max_file_size`` or after ``max_bag_duration`` of log time (as ``ros2 bag record
 --max-bag-size/--max-bag-duration``), chunks optionally zstd or lz4 compressed; the
@@ -29,9 +36,12 @@ from emva_ros.core.settings import Spec
 from emva_ros.nodes.common import LATCHED_RECORD_QOS, RECORD_QOS, ParamNode, run, wall_timer
 from emva_ros.wire import schema
 from emva_ros.wire.bag import INFINITE, BagError, BagWriter, bag_path, leading_stamp
+from emva_ros.wire.batch import decode_batch
 from emva_ros.wire.cdr import leading_time_ns
 
-DEFAULT_TOPICS = [schema.absolute(t) for t in schema.TYPES]
+# every bench topic but the batch (its entries are recorded as the messages they carry)
+DEFAULT_TOPICS = [schema.absolute(t) for t in schema.TYPES if t != schema.BATCH]
+BATCHED = tuple(schema.absolute(t) for t in schema.BATCHED)
 
 
 def as_bag_qos(profile: Any) -> Qos:
@@ -72,6 +82,9 @@ class LoggerNode(ParamNode):
              doc='split into a new .mcap after this much log time (0: never)'),
         Spec('compression', 'none', choices=('none', 'zstd', 'lz4'),
              doc='MCAP chunk compression (rosbag2 storage config compression)'),
+        Spec('batched', True, live=False,
+             doc='take the per-period topics (emva/state, sensors, forces, command) from '
+             "the plant's emva/batch instead of subscribing to each (msg_docs/batch.md)"),
     )
 
     def __init__(self, **kwargs: Any) -> None:
@@ -89,6 +102,13 @@ class LoggerNode(ParamNode):
         self.early: list[tuple[str, bytes]] = []  # unstamped, before any simulated time
         self._subs = []
         self._pending = list(self.value('topics'))
+        # per-period topics that may come in emva/batch, and those that do
+        self.batchable = set(BATCHED) & set(self._pending) if self.value('batched') else set()
+        self.batched: set[str] = set()
+        if self.batchable:
+            self._subs.append(self.create_subscription(
+                message_class(schema.TYPES[schema.BATCH]), schema.absolute(schema.BATCH),
+                self.on_batch, RECORD_QOS, raw=True))
         wall_timer(self, self.value('flush_interval'), self.flush)
         wall_timer(self, 0.5, self.subscribe_pending)
         if self.value('recording'):
@@ -156,17 +176,31 @@ class LoggerNode(ParamNode):
                 (graph.get(name) or [None])[0]
             if msgtype is None:
                 continue
+            if name in self.batchable:  # from the batch, if a plant publishes one
+                if self.count_publishers(name) == 0:
+                    continue  # no source yet: the first batch or publisher decides
+                if self.count_publishers(schema.absolute(schema.BATCH)) > 0:
+                    self._take_from_batch(name)
+                    continue
             sub = self.create_subscription(message_class(msgtype), name,
                                            self._writer(name, msgtype),
                                            LATCHED_RECORD_QOS if name.lstrip('/') in
                                            schema.LATCHED else RECORD_QOS, raw=True)
-            self.recorded_topics[name] = msgtype
             if name == schema.CLOCK and self.get_parameter('use_sim_time').value:
                 self.newest_has_clock = True
             self._subs.append(sub)
-            self._pending.remove(name)
-            if self.bag is not None:
-                self.bag.add_topic(name, msgtype, self.offers(name))
+            self._declare(name, msgtype)
+
+    def _take_from_batch(self, name: str) -> None:
+        self.batched.add(name)
+        self._declare(name, schema.TYPES[name.lstrip('/')])
+
+    def _declare(self, name: str, msgtype: str) -> None:
+        """A topic now recorded: in the bag (and every later one), off the pending list."""
+        self.recorded_topics[name] = msgtype
+        self._pending.remove(name)
+        if self.bag is not None:
+            self.bag.add_topic(name, msgtype, self.offers(name))
 
     def offers(self, name: str):
         """How the bag learns what the publishers of ``name`` offer (asked at the
@@ -197,6 +231,29 @@ class LoggerNode(ParamNode):
                     return
             self.record(name, t, data)
         return write
+
+    def on_batch(self, data: bytes) -> None:
+        """Write each entry of an emva/batch as the message it carries (msg_docs/batch.md)."""
+        sim_time = self.get_parameter('use_sim_time').value
+        now = None if sim_time else self.get_clock().now().nanoseconds
+        try:
+            entries = list(decode_batch(data))
+        except ValueError as exc:
+            self.report(f'{schema.absolute(schema.BATCH)}: {exc}; batch dropped')
+            return
+        for topic, t, raw in entries:
+            if topic not in self.batched:
+                if topic not in self.batchable or topic not in self._pending:
+                    continue  # not recorded, or recorded from its own subscription
+                self._take_from_batch(topic)
+            self.received += 1
+            if self.bag is None:
+                continue
+            if sim_time and t > self.newest:
+                self.newest = t
+                if self.early:
+                    self.release_early(t)
+            self.record(topic, t if sim_time else now, raw)
 
     def release_early(self, t: int) -> None:
         """Write the unstamped messages held for want of a simulated time, at ``t``."""

@@ -14,13 +14,15 @@ The node is an adapter: the plant, its sensor and the event detection are a core
 from __future__ import annotations
 
 import math
+import struct
 import time
-from typing import Any
+from typing import Any, Callable
 
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray, String, UInt8MultiArray
 
 from emva_ros.core.actuator import describe
 from emva_ros.core.events import ValveEvent
@@ -33,11 +35,16 @@ from emva_ros.core.rig import Rig, RigSettings
 from emva_ros.core.sensors import SensorModel, SensorSettings
 from emva_ros.core.settings import Spec, from_values, refusal, specs
 from emva_ros.core.spread import load_design
-from emva_ros.nodes.common import (EVENT_QOS, LATCHED_QOS, LOOP_QOS, ParamNode,
-                                   PublisherPresence, json_msg, run, seconds_to_ns, set_stamp,
-                                   wall_timer)
+from emva_ros.nodes.common import (BATCH_QOS, EVENT_QOS, LATCHED_QOS, LOOP_QOS,
+                                   CountingPublisher, ParamNode, PublisherPresence, json_msg,
+                                   run, seconds_to_ns, set_stamp, wall_timer)
 from emva_ros.wire import schema
-from emva_ros.wire.cdr import Float64ArrayEncoder, Joints, JointStateEncoder
+from emva_ros.wire.batch import BatchEncoder
+from emva_ros.wire.cdr import Float64ArrayEncoder, Joints, JointStateEncoder, leading_time_ns
+
+# each per-period topic's number in emva/batch
+STATE_I, SENSORS_I, FORCES_I, COMMAND_I = (schema.BATCHED.index(t) for t in (
+    schema.STATE, schema.SENSORS, schema.FORCES, schema.COMMAND))
 
 NODE_SPECS = (
     Spec('publish_forces', True, doc='publish emva/forces every period'),
@@ -84,17 +91,27 @@ class PlantNode(ParamNode):
         self.rejected_commands = 0
         self._stale_unreported, self._stale_reported_at = 0, -math.inf
         self._several_controllers = False
-        self.events: list[dict] = []
+        self.event_count = 0
+        # called with each closed valve event (the bench logs them; the node keeps none)
+        self.event_hooks: list[Callable[[dict], None]] = []
         self.pub_clock = self.publisher(Clock, schema.CLOCK, LOOP_QOS)
-        self.pub_state = self.publisher(JointState, schema.STATE, LOOP_QOS)
-        self.pub_sensors = self.publisher(JointState, schema.SENSORS, LOOP_QOS)
-        self.pub_forces = self.publisher(Float64MultiArray, schema.FORCES, LOOP_QOS)
+        # per-period topics: sent while subscribed, and gathered into emva/batch while a
+        # logger takes batches (wire.batch): the logger then costs the loop one delivery
+        # per clock_period instead of four per period
+        self.live: dict[str, CountingPublisher] = {}
+        self.subscribed: dict[str, bool] = {}
+        self.pub_state = self.loop_publisher(JointState, schema.STATE)
+        self.pub_sensors = self.loop_publisher(JointState, schema.SENSORS)
+        self.pub_forces = self.loop_publisher(Float64MultiArray, schema.FORCES)
+        self.pub_batch = self.loop_publisher(UInt8MultiArray, schema.BATCH, BATCH_QOS)
+        self.batch = BatchEncoder([self.resolve_topic_name(t) for t in schema.BATCHED])
         self.pub_contacts = self.publisher(JointState, schema.CONTACTS, EVENT_QOS)
         self.pub_events = self.publisher(String, schema.VALVE_EVENTS, EVENT_QOS)
         self.pub_faults = self.publisher(String, schema.FAULTS, EVENT_QOS)
         self.pub_info = self.publisher(String, schema.PLANT_INFO, LATCHED_QOS)
         self.pub_info.publish(json_msg(self.info()))
-        self.joint_state_subscription(schema.COMMAND, self.on_command, LOOP_QOS)
+        self.joint_state_subscription(schema.COMMAND, self.on_command, LOOP_QOS,
+                                      tap=self.batch_command)
         self.reference_subscription(self.gate.track, self.has_reference, self.on_reference)
         self._last_publish = time.monotonic()
         self._next_clock_ns = 0
@@ -103,7 +120,7 @@ class PlantNode(ParamNode):
         self._reading = self.rig.read(plant.signals())
         self._forces = Float64ArrayEncoder(schema.FORCES_LAYOUT.dim_label,
                                           len(schema.FORCES_LAYOUT.labels))
-        wall_timer(self, 0.5, self.check_controllers)
+        wall_timer(self, 0.5, self.check_graph)
         if rs.lockstep:
             wall_timer(self, self.value('resend_period'), self.resend)
         else:
@@ -133,6 +150,7 @@ class PlantNode(ParamNode):
     def pause(self) -> None:
         """Stop stepping (in-flight messages can then drain)."""
         self.paused = True
+        self.flush_batch()
 
     def counters(self) -> dict[str, int]:
         """Steps taken, commands refused (stale stamp, non-finite), state re-sends."""
@@ -189,6 +207,13 @@ class PlantNode(ParamNode):
                        f'than t_k refused (latest for t={stamp_ns * 1e-9:.6f} s, the plant '
                        f'waits for t={self.plant.t:.6f} s)')
             self._stale_reported_at, self._stale_unreported = now, 0
+
+    def check_graph(self) -> None:
+        """Who subscribes to the per-period topics (a matched event may tell sooner), and
+        whether more than one controller publishes commands."""
+        for name, pub in self.live.items():
+            self.subscribed[name] = pub.pub.get_subscription_count() > 0
+        self.check_controllers()
 
     def check_controllers(self) -> None:
         """More than one publisher on emva/command breaks the contract (two controllers
@@ -248,7 +273,9 @@ class PlantNode(ParamNode):
         return (min(max(volts[0], -vs), vs), min(max(volts[1], -vs), vs))
 
     def fault(self, kind: str, detail: str) -> None:
-        """Publish and log a fault event."""
+        """Publish and log a fault event (after the batch so far: a logger logs it at
+        the stamp of the newest state, as with per-period delivery)."""
+        self.flush_batch()
         self.pub_faults.publish(json_msg({'t': self.plant.t, 'kind': kind, 'detail': detail}))
         self.get_logger().warning(f'{kind}: {detail}', throttle_duration_sec=1.0)
 
@@ -300,20 +327,65 @@ class PlantNode(ParamNode):
         self.publish(s)
 
     def publish_event(self, ev: ValveEvent) -> None:
-        """Keep a closed valve event and publish it (if the context still runs)."""
+        """Hand a closed valve event to the hooks and publish it (if the context runs)."""
         payload = ev.as_dict()
-        self.events.append(payload)
+        self.event_count += 1
+        for hook in self.event_hooks:
+            hook(payload)
         if self.context.ok():
+            self.flush_batch()  # first: it is logged at the newest state's stamp
             self.pub_events.publish(json_msg(payload))
 
+    # -- per-period topics and their batch ------------------------------------------------
+    def loop_publisher(self, msg_type: type, topic: str, qos=LOOP_QOS) -> CountingPublisher:
+        """A per-period publisher that sends only while it has subscribers (until the
+        first graph check it assumes some; a matched event turns it on at once)."""
+        name = self.resolve_topic_name(topic)
+
+        def matched(info) -> None:
+            self.subscribed[name] = info.current_count > 0
+        pub = self.publisher(msg_type, topic, qos,
+                             event_callbacks=PublisherEventCallbacks(matched=matched))
+        self.live[name], self.subscribed[name] = pub, True
+        return pub
+
+    def emit(self, pub: CountingPublisher, index: int, stamp_ns: int, data: bytes) -> None:
+        """A serialized per-period message of t_k (``index`` in schema.BATCHED): to its
+        subscribers, and into the batch while a logger takes batches; counted once."""
+        live, batching = self.subscribed[pub.name], self.subscribed[self.pub_batch.name]
+        if live:
+            pub.pub.publish(data)
+        if batching:
+            self.batch.add(index, stamp_ns, data)
+        if live or batching:
+            self.sent[pub.name] += 1
+
+    def batch_command(self, data: bytes) -> None:
+        """Every command received goes into the batch as it came (a logger taking batches
+        does not subscribe to emva/command), logged at its stamp."""
+        if self.subscribed[self.pub_batch.name]:
+            try:
+                stamp = leading_time_ns(data)
+            except (IndexError, struct.error):  # too short: logged at t_k as received
+                stamp = self.gate.now_ns
+            self.batch.add(COMMAND_I, stamp, data)
+            if self.paused:
+                self.flush_batch()
+
+    def flush_batch(self) -> None:
+        """Publish the batch gathered so far (each clock tick, on pause, re-send, close)."""
+        if len(self.batch):
+            self.pub_batch.publish(self.batch.take())
+
     def publish(self, s: Signals | None = None, resend: bool = False) -> None:
-        """Publish /clock (when due, re-sending or out of reference), the state and
-        (optionally) the forces of t_k."""
+        """Publish /clock (when due, re-sending or out of reference; the batch gathered
+        until then first), the state and (optionally) the forces of t_k."""
         ns = self.gate.now_ns
         # first period at or after each clock_period; re-sends; and whenever the reference
         # trajectory ends before t_k (a horizon shorter than clock_period): the tick is what
         # makes the reference publish, so the loop never waits for a re-send
         if ns >= self._next_clock_ns or resend or self.gate.track.ends_before(ns):
+            self.flush_batch()
             clock = Clock()
             set_stamp(clock.clock, ns)
             self.pub_clock.publish(clock)
@@ -322,11 +394,16 @@ class PlantNode(ParamNode):
         if s is None:
             s = self.rig.signals(self.reference)
         record = schema.state_record(s, self.plant.applied)
-        self.pub_state.publish(self._state.encode(ns, *schema.STATE_LAYOUT.pack(record)))
+        self.emit(self.pub_state, STATE_I, ns,
+                  self._state.encode(ns, *schema.STATE_LAYOUT.pack(record)))
         sensed = schema.sensors_record(self._reading)
-        self.pub_sensors.publish(self._sensors.encode(ns, *schema.SENSORS_LAYOUT.pack(sensed)))
-        if self.value('publish_forces'):
-            self.pub_forces.publish(self._forces.encode(schema.FORCES_LAYOUT.pack(s)))
+        self.emit(self.pub_sensors, SENSORS_I, ns,
+                  self._sensors.encode(ns, *schema.SENSORS_LAYOUT.pack(sensed)))
+        if self.value('publish_forces'):  # no header: logged at its state's stamp
+            self.emit(self.pub_forces, FORCES_I, ns,
+                      self._forces.encode(schema.FORCES_LAYOUT.pack(s)))
+        if self.paused:
+            self.flush_batch()
         self._last_publish = time.monotonic()
 
     def resend(self) -> None:
@@ -336,9 +413,11 @@ class PlantNode(ParamNode):
             self.publish(resend=True)
 
     def close(self) -> None:
-        """Close the valve-event record in progress (end of run)."""
+        """Close the valve-event record in progress (end of run); send the last batch."""
         for ev in self.rig.close():
             self.publish_event(ev)
+        if self.context.ok():
+            self.flush_batch()
 
 
 def main(args: list[str] | None = None) -> int:

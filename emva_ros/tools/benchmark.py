@@ -8,10 +8,15 @@
 2. the bench in one process: lockstep, 10 kHz, logging on: real-time factor and control
    steps/s (median of three runs), each as a fraction of the ceiling measured just
    before it (median);
-3. the same nodes as separate processes (as separate ``ros2 run`` commands);
+3. where recording goes (the topology table): the loop alone (nothing per period
+   recorded), with the logger in its process taking batches (the default) or every
+   per-period message, with the logger in a second process either way (rounds of all
+   five alternate; medians), and the four nodes as separate processes (as separate
+   ``ros2 run`` commands);
 4. the plant core alone: compute per control period beside ``solve_ivp`` (DOP853,
    rtol 1e-10) per period;
-5. the logger alone: messages/s recorded and messages lost;
+5. the logger alone: messages/s recorded and messages lost, delivered one by one and in
+   emva/batch messages of a millisecond's worth (40);
 6. peak memory of the bench process and its growth over a 10x longer run.
 
 Speed is only ever reported here, never asserted in tests (these machines are noisy).
@@ -81,23 +86,95 @@ def ping_pong(executor_name: str, trips: int) -> float:
         rclpy.shutdown(context=ctx)
 
 
-def bench_in_process(cycles: float, rpm: float = 3000.0) -> dict:
-    """Lockstep bench, logging on: achieved real-time factor and steps/s."""
+def bench_in_process(cycles: float, rpm: float = 3000.0, logger: dict | None = None,
+                     recorder: list[str] | None = None) -> dict:
+    """Lockstep bench, logging on: achieved real-time factor and steps/s. ``logger``:
+    parameters of its logger node; ``recorder``: a logger's arguments to start as a
+    second process (its bag's count is ``recorder_messages``) before the loop steps."""
     import psutil
 
     from emva_ros.tools.bench import Bench, load_settings
     s = load_settings('bench.yaml')
     s.update(cycles=max(int(cycles), 1), rpm=rpm)
+    s['logger'] = logger or {}
     run_dir = Path(tempfile.mkdtemp()) / 'run'
     run_dir.mkdir()
+    proc = recorder_process(run_dir, recorder) if recorder else None
     bench = Bench(s, run_dir, quiet=True)
+    if proc is not None:
+        wait_for_recorder(bench, recorder)
     summary = bench.run()
-    return {'sim_time_s': summary['sim_time_s'], 'wall_time_s': summary['wall_time_s'],
+    extra = {} if proc is None else {'recorder_messages': stop_recorder(proc, run_dir)}
+    return {**extra, 'sim_time_s': summary['sim_time_s'], 'wall_time_s': summary['wall_time_s'],
             'real_time_factor': summary['real_time_factor'],
             'steps_per_s': summary['control_steps'] / summary['wall_time_s'],
             'messages_recorded': summary['bag_messages'], 'bag': summary['bag'],
+            'published': sum(n for node in bench.nodes.values()
+                             for t, n in node.sent.items() if t != '/emva/batch'),
             'messages_lost': sum(summary['published'].values()) - summary['bag_messages'],
             'rss_mb': psutil.Process().memory_info().rss / 2**20}
+
+
+def recorder_process(run_dir: Path, args: list[str]) -> subprocess.Popen:
+    """A logger node in a process of its own, recording into <run_dir>/recorder."""
+    from emva_ros.tools.ros2run import resolve
+    return subprocess.Popen([str(resolve('emva_ros', 'logger')), '--ros-args', '-p',
+                             'use_sim_time:=true', '-p', f'output_dir:={run_dir}', '-p',
+                             'bag_name:=recorder', *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+def wait_for_recorder(bench, args: list[str]) -> None:
+    """Hold the plant until the second-process logger subscribes to what it records (the
+    batch, or the per-period state), so it misses nothing; then let the loop go."""
+    plant, controller = bench.plant, bench.nodes['controller']
+    pub = (plant.pub_state if 'batched:=false' in args else plant.pub_batch).pub
+    plant.paused = True  # no re-sends; and no commands (the controller is not spun)
+    bench.executor.remove_node(controller)
+    end = time.monotonic() + 30
+    while pub.get_subscription_count() == 0 and time.monotonic() < end:  # matched
+        bench.executor.spin_once(timeout_sec=0.05)
+    for _ in range(20):  # its other subscriptions (0.5 s graph checks) come with it
+        bench.executor.spin_once(timeout_sec=0.05)
+    plant.paused = False  # the re-send timer restarts the loop
+    bench.executor.add_node(controller)
+
+
+def stop_recorder(proc: subprocess.Popen, run_dir: Path) -> int:
+    """Let the second-process logger catch up, stop it (SIGINT), count its bag."""
+    import yaml
+    time.sleep(2.0)
+    proc.send_signal(2)
+    proc.wait(timeout=30)
+    meta = yaml.safe_load((run_dir / 'recorder' / 'metadata.yaml').read_text())
+    return meta['rosbag2_bagfile_information']['message_count']
+
+
+TOPOLOGIES = {  # name: (logger node parameters, second-process logger arguments)
+    'loop alone (events recorded only)': ({'topics': ['/emva/valve_events']}, None),
+    'loop + logger, one process, batches': ({}, None),
+    'loop + logger, one process, per period': ({'batched': False}, None),
+    'loop | logger in a 2nd process, batches': ({'topics': ['/emva/valve_events']},
+                                                ['-p', 'batched:=true']),
+    'loop | logger in a 2nd process, per period': ({'topics': ['/emva/valve_events']},
+                                                   ['-p', 'batched:=false']),
+}
+
+
+def topologies(cycles: int, rounds: int) -> dict:
+    """Real-time factor of each arrangement of the recording (TOPOLOGIES), rounds of all
+    of them alternating; medians, with messages recorded against those published."""
+    runs: dict[str, list[dict]] = {name: [] for name in TOPOLOGIES}
+    for _ in range(rounds):
+        for name, (logger, recorder) in TOPOLOGIES.items():
+            runs[name].append(bench_in_process(cycles, logger=logger, recorder=recorder))
+    out = {}
+    for name, rs in runs.items():
+        rtfs = [r['real_time_factor'] for r in rs]
+        out[name] = {'real_time_factor': median_high(rtfs), 'runs': rtfs,
+                     'published': rs[-1]['published'],
+                     'recorded': rs[-1].get('recorder_messages', rs[-1]['messages_recorded'])}
+    return out
 
 
 def bench_processes(window: float) -> dict:
@@ -187,24 +264,32 @@ def plant_core(periods: int) -> dict:
             'speedup': ref / rk4}
 
 
-def logger_alone(messages: int) -> dict:
-    """Publish JointState as fast as possible to a logger in the same process."""
+def logger_alone(messages: int, batch: int = 0) -> dict:
+    """Publish serialized JointStates as fast as possible to a logger in the same
+    process: one message each (``batch`` 0) or ``batch`` to an emva/batch message."""
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
+    from std_msgs.msg import UInt8MultiArray
 
-    from emva_ros.nodes.common import EVENT_QOS
+    from emva_ros.nodes.common import BATCH_QOS, EVENT_QOS
     from emva_ros.nodes.logger_node import LoggerNode
+    from emva_ros.wire import schema
+    from emva_ros.wire.batch import BatchEncoder
+    from emva_ros.wire.cdr import JointStateEncoder
+    topic = schema.absolute(schema.STATE)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     tmp = tempfile.mkdtemp()
     try:
         logger = LoggerNode(context=ctx, parameter_overrides=[
-            Parameter('topics', value=['/bench_log']), Parameter('output_dir', value=tmp),
-            Parameter('bag_name', value='b')])
+            Parameter('topics', value=[topic]), Parameter('output_dir', value=tmp),
+            Parameter('bag_name', value='b'), Parameter('batched', value=batch > 0)])
         src = rclpy.create_node('bench_source', context=ctx)
-        pub = src.create_publisher(JointState, '/bench_log', EVENT_QOS)
+        pub = src.create_publisher(UInt8MultiArray, schema.absolute(schema.BATCH),
+                                   BATCH_QOS) if batch else \
+            src.create_publisher(JointState, topic, EVENT_QOS)
         ex = EventsExecutor(context=ctx)
         ex.add_node(logger)
         ex.add_node(src)
@@ -212,18 +297,25 @@ def logger_alone(messages: int) -> dict:
         while pub.get_subscription_count() == 0 and time.monotonic() < end:
             logger.subscribe_pending()
             ex.spin_once(timeout_sec=0.05)
-        msg = JointState(name=['armature', 'valve', 'upper_coil', 'lower_coil'],
-                         position=[0.0] * 4, velocity=[0.0] * 4, effort=[0.0] * 4)
+        encode = JointStateEncoder(schema.STATE_LAYOUT.joints).encode
+        batcher = BatchEncoder([topic])
         t0 = time.perf_counter()
         for k in range(messages):
-            msg.position = [float(k), 0.0, 0.0, 0.0]
-            pub.publish(msg)
+            data = encode(k * 100_000, (float(k), 0.0, 0.0, 0.0), (0.0,) * 4, (0.0,) * 4)
+            if not batch:
+                pub.publish(data)
+            else:
+                batcher.add(0, k * 100_000, data)
+                if len(batcher) == batch or k == messages - 1:
+                    pub.publish(batcher.take())
+                else:
+                    continue
             ex.spin_once(timeout_sec=0.0)
         while logger.written < messages and time.perf_counter() - t0 < 60:
             ex.spin_once(timeout_sec=0.01)
         dt = time.perf_counter() - t0
         logger.close()
-        return {'messages_per_s': logger.written / dt, 'sent': messages,
+        return {'messages_per_s': logger.written / dt, 'sent': messages, 'batch': batch,
                 'recorded': logger.written, 'lost': messages - logger.written}
     finally:
         rclpy.shutdown(context=ctx)
@@ -335,9 +427,11 @@ def run(quick: bool) -> dict:
     res['bench']['real_time_factor_runs'] = [b['real_time_factor'] for b in runs]
     res['bench']['fraction_runs'] = fractions
     res['bench']['fraction_of_ping_pong'] = median_high(fractions)
+    res['topologies'] = topologies(1 if quick else 25, 1 if quick else 3)
     res['processes'] = bench_processes(2.0 if quick else 10.0)
     res['plant_core'] = plant_core(100 if quick else 1000)
     res['logger'] = logger_alone(2000 if quick else 50000)
+    res['logger_batched'] = logger_alone(4000 if quick else 200000, batch=40)
     res['memory'] = memory(1 if quick else 5)
     res['compression'] = compression(1 if quick else 5)
     res['sweep'] = sweep_scaling(8 if quick else 40, 1 if quick else 5, 1 if quick else 3)
@@ -352,9 +446,19 @@ def compression_row(c: dict, kind: str) -> tuple[str, str, str]:
             f" of none's speed, {k['bytes'] / none['bytes']:.2f} of its size")
 
 
+def topology_row(name: str, t: dict, all_: dict) -> tuple[str, str, str]:
+    """A row of the topology table: RTF (median) against the loop alone's."""
+    alone = all_['loop alone (events recorded only)']['real_time_factor']
+    return (name, f"RTF {t['real_time_factor']:.3f} (median of "
+            + ', '.join(f'{x:.2f}' for x in t['runs']) + ')',
+            f"{t['real_time_factor'] / alone:.2f} of the loop alone; recorded "
+            f"{t['recorded']} of {t['published']}")
+
+
 def print_table(r: dict) -> None:
-    pp, b, pr, pc, lg, mem, sw = (r[k] for k in ('ping_pong', 'bench', 'processes',
-                                                  'plant_core', 'logger', 'memory', 'sweep'))
+    pp, b, pr, pc, lg, lb, mem, sw = (r[k] for k in (
+        'ping_pong', 'bench', 'processes', 'plant_core', 'logger', 'logger_batched', 'memory',
+        'sweep'))
     rows = [
         ('ping-pong, EventsExecutor', f"{pp['events_round_trips_per_s']:.0f} round trips/s",
          '1.00 (ceiling; median of ' + ', '.join(f'{x:.0f}' for x in pp['events_runs']) + ')'),
@@ -366,12 +470,17 @@ def print_table(r: dict) -> None:
          f"{b['fraction_of_ping_pong']:.2f} of ceiling (median of "
          + ', '.join(f'{x:.2f}' for x in b['fraction_runs']) + '); RTF runs '
          + ', '.join(f'{x:.2f}' for x in b['real_time_factor_runs'])),
+        *[topology_row(name, t, r['topologies']) for name, t in r['topologies'].items()],
         ('bench, separate processes', f"{pr['steps_per_s']:.0f} steps/s, "
          f"RTF {pr['real_time_factor']:.3f}",
          f"{pr['steps_per_s'] / pp['events_round_trips_per_s']:.2f} of ceiling"),
         ('plant core per 100 us period', f"{pc['plant_us_per_period']:.1f} us",
          f"{pc['speedup']:.1f}x faster than solve_ivp ({pc['solve_ivp_us_per_period']:.0f} us)"),
-        ('logger alone', f"{lg['messages_per_s']:.0f} msg/s", f"{lg['lost']} lost of {lg['sent']}"),
+        ('logger alone, one message each', f"{lg['messages_per_s']:.0f} msg/s",
+         f"{lg['lost']} lost of {lg['sent']}"),
+        ('logger alone, emva/batch of 40', f"{lb['messages_per_s']:.0f} msg/s",
+         f"{lb['messages_per_s'] / lg['messages_per_s']:.2f}x one by one; {lb['lost']} lost "
+         f"of {lb['sent']}"),
         ('bench peak memory', f"{mem['peak_rss_mb_short']:.0f} MB ({mem['cycles_short']} cycles)",
          f"{mem['growth_mb']:+.1f} MB at {mem['cycles_long']} cycles"),
         *[compression_row(r['compression'], k) for k in ('none', 'zstd', 'lz4')],

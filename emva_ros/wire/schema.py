@@ -31,6 +31,7 @@ CONTROLLER_EVENTS = 'emva/controller_events'  # std_msgs/msg/String (JSON), per 
 FAULTS = 'emva/faults'                    # std_msgs/msg/String (JSON), per fault
 PLANT_INFO = 'emva/plant_info'            # std_msgs/msg/String (JSON), latched, once
 SENSORS = 'emva/sensors'                  # sensor_msgs/msg/JointState, every period
+BATCH = 'emva/batch'                      # std_msgs/msg/UInt8MultiArray, every clock_period
 
 TYPES = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
@@ -44,7 +45,10 @@ TYPES = {
     FAULTS: 'std_msgs/msg/String',
     PLANT_INFO: 'std_msgs/msg/String',
     SENSORS: 'sensor_msgs/msg/JointState',
+    BATCH: 'std_msgs/msg/UInt8MultiArray',
 }
+# the per-period topics the plant also gathers into emva/batch for the logger (wire.batch)
+BATCHED = (STATE, SENSORS, FORCES, COMMAND)
 LATCHED = (PLANT_INFO,)  # transient local: a late subscriber still gets the last message
 
 
