@@ -154,3 +154,21 @@ def test_a_valve_that_moves_before_its_command_opens_its_record_then():
     assert ev.kind == 'opening' and ev.command_time == pytest.approx(3e-3)
     assert ev.motion_start == pytest.approx(1e-3 + 0.01 * 4e-3, abs=DT)
     assert ev.t5 == pytest.approx(1e-3 + 0.05 * 4e-3, abs=DT)
+
+
+def test_totals_one_event_at_a_time_equal_the_summary_of_the_list():
+    """``Totals`` (what a long bench run keeps instead of its events) gives summarize's
+    figures exactly, and keeps numbers, not the events."""
+    from emva_ros.core.events import Totals
+    rows = [{'landing_velocity': 0.1 * k, 'seating_velocity': None if k % 3 else 1.0 + k,
+             'transition_time': 1e-3 * k, 'timing_error_deg': (-1) ** k * k,
+             'face_bounces': k % 2, 'seat_bounces': 1, 'energy': 0.5, 'copper_loss': 0.2,
+             'magnet_work': 0.1, 'missed': k == 4} for k in range(1, 9)]
+    totals = Totals()
+    for r in rows:
+        totals.add(r)
+    by_list = summarize(rows, 4, 3000.0)
+    assert totals.result(4, 3000.0) == by_list
+    assert by_list['missed_catches'] == 1 and by_list['max_abs_timing_error_deg'] == 8
+    assert by_list['p95_landing_velocity_m_s'] == pytest.approx(0.765)
+    assert len(totals.values['seating_velocity']) == 2

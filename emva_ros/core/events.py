@@ -32,6 +32,7 @@ definitions are in msg_docs/valve_events.md):
 from __future__ import annotations
 
 import math
+from array import array
 from collections import deque
 from dataclasses import asdict, dataclass, field
 from typing import Iterable, NamedTuple
@@ -261,40 +262,70 @@ def percentile(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
-def summarize(events: list[ValveEvent | dict], cycles: int, rpm: float | None = None) -> dict:
-    """Totals over a run (events as objects or as their ``as_dict()``): mean, p95 and max
-    of landing and seating speed, transition and timing, energy per cycle and power per
-    valve (with ``rpm``), bounces, failed catches."""
-    rows = [e.as_dict() if isinstance(e, ValveEvent) else e for e in events]
+_KEPT = ('landing_velocity', 'seating_velocity', 'transition_time', 'timing_error_deg')
+_COUNTED = ('face_bounces', 'seat_bounces', 'missed')
+_SUMMED = ('energy', 'copper_loss', 'magnet_work')
 
-    def pick(key: str) -> list[float]:
-        return [r[key] for r in rows if r.get(key) is not None]
 
-    def mean(xs: list[float]) -> float | None:
-        return sum(xs) / len(xs) if xs else None
-    landed, seated, times = pick('landing_velocity'), pick('seating_velocity'), \
-        pick('transition_time')
-    timing = [abs(x) for x in pick('timing_error_deg')]
-    def per_cycle(key: str) -> float | None:
-        return sum(r[key] for r in rows) / cycles if cycles else None
-    energy = per_cycle('energy')
-    return {
-        'transitions': len(rows),
-        'mean_landing_velocity_m_s': mean(landed),
-        'p95_landing_velocity_m_s': percentile(landed, 95),
-        'max_landing_velocity_m_s': max(landed) if landed else None,
-        'mean_seating_velocity_m_s': mean(seated),
-        'p95_seating_velocity_m_s': percentile(seated, 95),
-        'max_seating_velocity_m_s': max(seated) if seated else None,
-        'mean_transition_time_ms': sum(times) / len(times) * 1e3 if times else None,
-        'max_transition_time_ms': max(times) * 1e3 if times else None,
-        'mean_abs_timing_error_deg': mean(timing),
-        'max_abs_timing_error_deg': max(timing) if timing else None,
-        'face_bounces': sum(r.get('face_bounces', 0) for r in rows),
-        'seat_bounces': sum(r.get('seat_bounces', 0) for r in rows),
-        'energy_per_cycle_j': energy,
-        'copper_loss_per_cycle_j': per_cycle('copper_loss'),
-        'magnet_work_per_cycle_j': per_cycle('magnet_work'),
-        'power_per_valve_w': energy * rpm / 120.0 if energy is not None and rpm else None,
-        'missed_catches': sum(bool(r['missed']) for r in rows),
-    }
+class Totals:
+    """The totals of ``summarize``, one event at a time: it keeps 8 bytes per event for
+    each figure whose percentile it reports, not the events (a long run's memory)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.values = {k: array('d') for k in _KEPT}
+        self.counts = dict.fromkeys(_COUNTED, 0)
+        self.sums = dict.fromkeys(_SUMMED, 0.0)
+
+    def add(self, event: ValveEvent | dict) -> None:
+        """One closed event (an object or its ``as_dict()``)."""
+        r = event.as_dict() if isinstance(event, ValveEvent) else event
+        self.count += 1
+        for k in _KEPT:
+            if r.get(k) is not None:
+                self.values[k].append(abs(r[k]) if k == 'timing_error_deg' else r[k])
+        for k in _COUNTED:
+            self.counts[k] += int(r.get(k) or 0)
+        for k in _SUMMED:
+            self.sums[k] += r[k]
+
+    def result(self, cycles: int, rpm: float | None = None) -> dict:
+        """Mean, p95 and max of landing and seating speed, transition and timing, energy
+        per cycle and power per valve (with ``rpm``), bounces, failed catches."""
+        landed, seated, times, timing = (list(self.values[k]) for k in _KEPT)
+
+        def mean(xs: list[float]) -> float | None:
+            return sum(xs) / len(xs) if xs else None
+
+        def per_cycle(key: str) -> float | None:
+            return self.sums[key] / cycles if cycles else None
+        energy = per_cycle('energy')
+        return {
+            'transitions': self.count,
+            'mean_landing_velocity_m_s': mean(landed),
+            'p95_landing_velocity_m_s': percentile(landed, 95),
+            'max_landing_velocity_m_s': max(landed) if landed else None,
+            'mean_seating_velocity_m_s': mean(seated),
+            'p95_seating_velocity_m_s': percentile(seated, 95),
+            'max_seating_velocity_m_s': max(seated) if seated else None,
+            'mean_transition_time_ms': sum(times) / len(times) * 1e3 if times else None,
+            'max_transition_time_ms': max(times) * 1e3 if times else None,
+            'mean_abs_timing_error_deg': mean(timing),
+            'max_abs_timing_error_deg': max(timing) if timing else None,
+            'face_bounces': self.counts['face_bounces'],
+            'seat_bounces': self.counts['seat_bounces'],
+            'energy_per_cycle_j': energy,
+            'copper_loss_per_cycle_j': per_cycle('copper_loss'),
+            'magnet_work_per_cycle_j': per_cycle('magnet_work'),
+            'power_per_valve_w': energy * rpm / 120.0 if energy is not None and rpm else None,
+            'missed_catches': self.counts['missed'],
+        }
+
+
+def summarize(events: Iterable[ValveEvent | dict], cycles: int,
+              rpm: float | None = None) -> dict:
+    """Totals over a run (events as objects or as their ``as_dict()``): see ``Totals``."""
+    totals = Totals()
+    for e in events:
+        totals.add(e)
+    return totals.result(cycles, rpm)

@@ -19,13 +19,14 @@ import os
 import random
 import sys
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
 from emva_ros.core.bench_config import (EXTERNAL, EXTERNAL_WAIT, NODES, SETTINGS,  # noqa: F401
                                         load_settings, node_parameters)
 from emva_ros.core.controller import CONTROLLER_TYPE
-from emva_ros.core.events import summarize
+from emva_ros.core.events import Totals
 from emva_ros.core.observer import SENSING
 from emva_ros.core.params import ConfigError
 from emva_ros.stop import StopSignals
@@ -114,6 +115,8 @@ class Bench:
             self.executor.add_node(node)
         self.plant = self.nodes['plant']
         self.logger = self.nodes['logger']
+        self.event_log = EventLog(run_dir / 'events.jsonl')
+        self.plant.event_hooks.append(self.event_log.add)
         self.closed = False
         ref = self.nodes['reference'].settings
         self.timing_problem = None if self.external else \
@@ -204,14 +207,17 @@ class Bench:
         tty = sys.stderr.isatty()
         print(f'{chr(13) if tty else ""}[{"#" * done}{"." * (30 - done)}] cycle {c:5.1f}/{n}  '
               f'sim {sim:7.3f} s  wall {wall:6.1f} s  rtf {rtf:5.2f}  '
-              f'events {len(self.plant.events)}', end='' if tty else '\n', file=sys.stderr,
+              f'events {self.plant.event_count}', end='' if tty else '\n', file=sys.stderr,
               flush=True)
 
     def shutdown(self) -> None:
         """Destroy the nodes and shut the context down (once; a finished bench is)."""
+        from emva_ros.nodes.common import settle
         if self.closed:
             return
         self.closed = True
+        for node in self.nodes.values():
+            settle(node)  # a logger in another process gets the last messages
         for node in self.nodes.values():
             node.destroy_node()
         self.executor.shutdown()
@@ -231,8 +237,8 @@ class Bench:
         cycles = max(int(self.cycle()), 1)
         counters = self.plant.counters()
         self.shutdown()
-        events = [event_row(e) for e in self.plant.events]
-        totals = summarize(self.plant.events, cycles, self.settings['rpm'])
+        events = self.event_log
+        events.close()
         info = self.plant.info()
         summary = {
             'sim_time_s': sim, 'wall_time_s': wall,
@@ -248,10 +254,49 @@ class Bench:
             'bag_messages': log['written'], 'logger_errors': log['errors'],
             'published': sent, 'recorded': log['by_topic'],
             'stale_commands': counters['stale_commands'], 'resends': counters['resends'],
-            'timing_problem': self.timing_problem, 'events': events, 'totals': totals,
+            'timing_problem': self.timing_problem,
+            'events_file': str(events.path), 'event_count': events.count,
+            'totals': events.totals.result(cycles, self.settings['rpm']), 'events': None,
         }
-        (self.run_dir / 'summary.json').write_text(json.dumps(summary, indent=2))
+        events.write_summary(self.run_dir / 'summary.json', summary)
+        summary['events'] = list(events.recent)
         return summary
+
+
+class EventLog:
+    """The run's valve events as they close: each row (``event_row``) appended to
+    events.jsonl at once (a crash keeps them), the totals accumulated (``Totals``), the
+    last ``RECENT`` rows at hand; its memory does not grow with the run."""
+
+    RECENT = 1000
+
+    def __init__(self, path: Path) -> None:
+        self.path, self.count = path, 0
+        self.file = open(path, 'w')  # noqa: SIM115 - closed by close()
+        self.totals = Totals()
+        self.recent: deque[dict] = deque(maxlen=self.RECENT)
+
+    def add(self, event: dict) -> None:
+        """A closed event (``ValveEvent.as_dict()``)."""
+        row = event_row(event)
+        self.totals.add(event)
+        self.recent.append(row)
+        self.count += 1
+        self.file.write(json.dumps(row) + '\n')
+        self.file.flush()
+
+    def close(self) -> None:
+        self.file.close()
+
+    def write_summary(self, path: Path, summary: dict[str, Any]) -> None:
+        """summary.json with every event (streamed from events.jsonl, not held)."""
+        head, tail = json.dumps(summary, indent=2).split('"events": null')
+        with open(path, 'w') as out, open(self.path) as rows:
+            out.write(head + '"events": [')
+            for n, line in enumerate(rows):
+                out.write((',\n    ' if n else '\n    ') + line.rstrip('\n'))
+            out.write('\n  ]' if self.count else ']')
+            out.write(tail)
 
 
 def event_row(e: dict) -> dict[str, Any]:
@@ -279,6 +324,9 @@ def print_table(summary: dict[str, Any]) -> None:
 
     def fmt(v: float | None, f: str) -> str:
         return '        -' if v is None else format(v, f)
+    if summary['event_count'] > len(summary['events']):
+        print(f"(the last {len(summary['events'])} of {summary['event_count']} events; all "
+              f"in {summary['events_file']} and summary.json)")
     for e in summary['events']:
         print('  '.join([f'{e["cycle"]:>9}', f'{e["kind"]:>9}',
                          fmt(e['requested_deg'], '9.1f'), fmt(e['timing_error_deg'], '+9.1f'),
