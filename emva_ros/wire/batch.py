@@ -12,7 +12,9 @@ Layout (msg_docs/batch.md): ``layout.dim[i].label`` is the absolute name of topi
 ``dim[i].size`` the number of its entries in this batch, ``stride`` 0, ``data_offset``
 0. ``data`` is the entries back to back, in the order they were produced, each a 14-byte
 little-endian head (uint16 topic index, int64 log time [ns], uint32 length) and then that
-many bytes: one serialized (CDR) message of that topic.
+many bytes: one serialized (CDR) message of that topic. A batch delivered across
+processes may end in up to 3 bytes of padding (DDS pads a serialized payload to a
+multiple of 4 and says so in the encapsulation options); they follow the entries.
 """
 from __future__ import annotations
 
@@ -79,7 +81,7 @@ def decode_batch(data: bytes) -> Iterator[tuple[str, int, bytes]]:
         (size,) = _U32.unpack_from(data, o + 4)  # after data_offset
         o += 8
         end = o + size
-        if end != len(data):
+        if not 0 <= len(data) - end <= 3:  # DDS may pad a payload to a multiple of 4
             raise ValueError(f'emva/batch: {size} bytes of entries declared, '
                              f'{len(data) - o} present')
         view = memoryview(data)
