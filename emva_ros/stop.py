@@ -4,8 +4,9 @@
 ``stop.signum`` (a spin loop checks ``stop.requested`` and winds down: bag closed, summary
 written) or, with ``interrupt=True``, raises ``Stopped`` in the main thread (for loops that
 block, such as a sweep waiting on Dask); a second signal raises ``Stopped`` at once, so a
-stuck drain cannot hold the process. ``stop.exit_code`` is 128 + the signal (130 for
-SIGINT, 143 for SIGTERM), or 0 if none came. The old handlers come back on exit.
+stuck drain cannot hold the process. SIGHUP (the parent is gone) is a stop request too,
+but repeats of it never stop at once. ``stop.exit_code`` is 128 + the signal (130 for
+SIGINT, 143 for SIGTERM, 129 for SIGHUP), or 0 if none came. The old handlers come back on exit.
 """
 from __future__ import annotations
 
@@ -14,6 +15,9 @@ from types import FrameType
 from typing import Any
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+# SIGHUP: the parent went away (a bench's logger process gets it from the kernel, once per
+# thread of the dying parent): a stop request that repeats never turn into "at once"
+GENTLE = (signal.SIGHUP,)
 
 
 class Stopped(KeyboardInterrupt):
@@ -29,7 +33,7 @@ class StopSignals:
         self._old: dict[int, Any] = {}
 
     def __enter__(self) -> 'StopSignals':
-        self._old = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
+        self._old = {s: signal.signal(s, self._on_signal) for s in SIGNALS + GENTLE}
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -40,6 +44,10 @@ class StopSignals:
         first = self.signum is None
         if first:
             self.signum = signum
+        if signum in GENTLE:
+            if self.interrupt and first:
+                raise Stopped(signal.Signals(signum).name)
+            return
         if self.interrupt or not first:
             raise Stopped(signal.Signals(signum).name)
 

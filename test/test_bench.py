@@ -403,3 +403,19 @@ def test_a_bag_from_batches_is_the_per_period_recording_byte_for_byte(make_bench
         assert batched[topic] == direct[topic], topic
     assert len(batched['/emva/state']) == summary['published']['/emva/state'] > 700
     assert len(batched['/emva/valve_events']) == 4
+
+
+@pytest.mark.timeout(180)
+def test_a_logger_process_records_every_message_and_stops_with_the_bench(make_bench):
+    """``recorder: process``: the logger in a child process is waited for before the loop
+    starts and stopped after the last acknowledgement: every message published is in its
+    bag, which reads back; it does not outlive the bench."""
+    bench = make_bench('run', cycles=2, recorder='process')
+    summary = bench.run()
+    assert summary['error'] is None and summary['logger_errors'] == []
+    assert {t: n for t, n in summary['recorded'].items() if n} == summary['published']
+    assert summary['published']['/emva/state'] > 700 and summary['published']['/clock'] > 70
+    assert {t: len(m) for t, m in read_bag(Path(summary['bag'])).items()} == \
+        summary['published']
+    assert bench.recorder.returncode in (0, 130) and not bench.recorder.alive()
+    assert (bench.run_dir / 'logger_params.yaml').exists()

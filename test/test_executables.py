@@ -72,6 +72,38 @@ def test_the_bench_stops_cleanly_on_sigint_and_sigterm(sig, tmp_path, launch):
         assert r.message_count == summary['bag_messages'] > 0
 
 
+@pytest.mark.parametrize('sig', (signal.SIGTERM, signal.SIGKILL))
+def test_with_a_logger_process_even_a_killed_bench_leaves_a_closed_bag(sig, tmp_path,
+                                                                        launch):
+    """``--recorder process``: SIGTERM stops both cleanly; after SIGKILL of the bench the
+    logger, told by the kernel that its parent died, still closes the bag (metadata.yaml
+    and every .mcap read back) and exits."""
+    import time
+
+    from rosbags.rosbag2 import Reader
+    proc = launch([resolve('emva_ros', 'bench'), '--cycles', '100000', '--out', tmp_path,
+                   '--name', 'run', '--controller', 'open_loop', '--recorder', 'process'],
+                  cwd=tmp_path)
+    mcap = tmp_path / 'run' / 'bag' / 'bag_0.mcap'
+    end = time.monotonic() + 60
+    while (not mcap.exists() or mcap.stat().st_size < 200_000) and time.monotonic() < end:
+        assert proc.poll() is None, proc.communicate()[1].decode()[-2000:]
+        time.sleep(0.1)
+    proc.send_signal(sig)
+    proc.communicate(timeout=30)
+    assert proc.returncode == (128 + sig if sig != signal.SIGKILL else -sig)
+    meta = tmp_path / 'run' / 'bag' / 'metadata.yaml'
+    spin = time.monotonic() + 30
+    while not meta.exists() and time.monotonic() < spin:
+        time.sleep(0.1)
+    assert meta.exists(), (tmp_path / 'run' / 'logger.log').read_text()[-6000:]
+    with Reader(tmp_path / 'run' / 'bag') as r:
+        assert r.message_count == sum(1 for _ in r.messages()) > 500
+    gone = subprocess.run(['pgrep', '-f', f'output_dir.*{tmp_path}'], capture_output=True)
+    logs = (tmp_path / 'run' / 'logger.log').read_text()
+    assert gone.returncode == 1 or 'logger_params' not in gone.stdout.decode(), logs[-2000:]
+
+
 def test_bench_executable_answers_help():
     out = subprocess.run([str(resolve('emva_ros', 'bench')), '--help'], capture_output=True,
                          text=True, timeout=60)

@@ -33,6 +33,8 @@ SETTINGS = {s.name: s for s in (  # config/bench.yaml's keys; ranges from what t
                         '(msg_docs/controller_interface.md)'),
     Spec('out', 'runs', doc='results go to <out>/<run name>/'),
     spec_of(RigSettings, 'real_time_factor'),
+    Spec('recorder', 'node', choices=('node', 'process'),
+         doc="the logger as a node in the bench's process, or in a process of its own"),
 )}
 NODES = ('plant', 'reference', 'controller', 'logger')
 

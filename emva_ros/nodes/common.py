@@ -29,8 +29,9 @@ from emva_ros.core.reference import ReferenceSample
 from emva_ros.core.settings import Spec
 from emva_ros.wire import schema
 
-# Control-loop topics: reliable, keep last 10 (lockstep must lose nothing).
-LOOP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+# Control-loop topics: reliable (lockstep must lose nothing), keep last 1000: a recorder in
+# another process that lags (a disk flush) loses nothing from a 1 kHz topic for a second.
+LOOP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST)
 # Events: reliable, deeper queue (bursty, all must be recorded).
 EVENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -269,6 +270,18 @@ def settle(node: Node, timeout: float = 1.0) -> None:
             return
 
 
+def drain(executor: Any, node: Any, quiet: float = 0.1, limit: float = 3.0) -> None:
+    """A recorder asked to stop first takes what is already delivered: spin until its
+    ``received`` count stays put for ``quiet`` s (at most ``limit`` s)."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        before, until = node.received, time.monotonic() + quiet
+        while time.monotonic() < until:
+            executor.spin_once(timeout_sec=quiet / 4)
+        if node.received == before:
+            return
+
+
 def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
     """Standard entry point: init, build, spin, clean shutdown; config errors in one line
     (exit 2). SIGINT or SIGTERM stops it cleanly (the node's ``close`` runs: a bag is
@@ -292,6 +305,8 @@ def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
                     while rclpy.ok() and not stop.requested:
                         executor.spin_once(timeout_sec=0.1)
                 finally:  # close the node's work, then tear down in order, context last
+                    if stop.requested and hasattr(node, 'received'):
+                        drain(executor, node)
                     close = getattr(node, 'close', None)
                     if close:
                         close()

@@ -141,7 +141,7 @@ def run_nodes(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], st
         plant_file.write_text(yaml.safe_dump(raw))
         (d / 'nodes.yaml').write_text(yaml.safe_dump(nodes))
         bench_cfg = {**{k: setup.settings[k] for k in (
-            'actuator_seed', 'sensing', 'controller', 'real_time_factor')},
+            'actuator_seed', 'sensing', 'controller', 'real_time_factor', 'recorder')},
             'parameters': str(d / 'nodes.yaml'), 'plant': str(plant_file),
             'rpm': setup.rpm, 'cycles': study.warmup_cycles + study.cycles, 'out': str(d)}
         (d / 'bench.yaml').write_text(yaml.safe_dump(bench_cfg))

@@ -1,11 +1,16 @@
-"""bench: the whole test stand in one process (plant, reference, controller, logger).
+"""bench: the whole test stand in one process (plant, reference, controller, logger; or the
+logger in a second process).
 
     ros2 run emva_ros bench [--config FILE] [--plant FILE] [--actuator-seed N]
                             [--sensing sensors|oracle] [--rpm N] [--cycles N]
                             [--controller NAME] [--out DIR] [--real-time-factor F]
+                            [--recorder process|node]
 
 Runs N engine cycles in lockstep on the EventsExecutor, records a bag in <run>/bag/, shows
-progress, prints the valve events and writes <run>/summary.json. DDS stays on loopback
+progress, prints the valve events and writes <run>/summary.json (and <run>/events.jsonl as
+they happen). The logger takes the loop's messages a millisecond at a time (emva/batch),
+as a node in the bench's process (``recorder: node``, the default) or as a process of
+its own (``process``, tools/recorder.py). DDS stays on loopback
 (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) with a domain id of its own unless both are set.
 SIGINT (Ctrl-C) or SIGTERM stops it cleanly: the bag is closed and summary.json written,
 exit status 130 or 143; a second signal stops it at once.
@@ -56,6 +61,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--out', help='results directory (a new run folder is made inside)')
     ap.add_argument('--name', help='run folder name (default: date and time)')
     ap.add_argument('--real-time-factor', type=float, dest='real_time_factor')
+    ap.add_argument('--recorder', choices=('node', 'process'),
+                    help="the logger in the bench's process (default) or in its own")
     ap.add_argument('--quiet', action='store_true', help='no progress line')
     ap.add_argument('--max-bag-size', type=int, dest='max_bag_size',
                     help='split the bag into a new .mcap beyond this many bytes')
@@ -80,6 +87,7 @@ class Bench:
 
         self.settings, self.run_dir, self.quiet = settings, run_dir, quiet
         self.external = settings['controller'] == EXTERNAL
+        self.in_process_logger = settings.get('recorder', 'node') == 'node'
         params = node_parameters(settings['parameters'])
         for node in ('plant', 'reference', 'controller'):
             params[node]['config'] = settings['plant']
@@ -100,21 +108,26 @@ class Bench:
         overrides = {n: [Parameter(k, value=v) for k, v in p.items()]
                      for n, p in params.items()}
         self.nodes: dict[str, Any] = {}
+        if not self.in_process_logger:  # first, so that it is up when the loop starts
+            from emva_ros.tools.recorder import RecorderProcess
+            self.recorder = RecorderProcess(run_dir, params['logger'])
         try:
-            for n in ('logger', 'plant', 'reference') + (() if self.external else
-                                                         ('controller',)):
+            for n in (('logger',) if self.in_process_logger else ()) + (
+                    'plant', 'reference') + (() if self.external else ('controller',)):
                 self.nodes[n] = kinds[n](context=self.context, parameter_overrides=overrides[n])
         except BaseException:  # a refused parameter: leave nothing running
             for node in self.nodes.values():
                 node.destroy_node()
             self.context.try_shutdown()
+            if not self.in_process_logger:
+                self.recorder.close()
             raise
         from rclpy.experimental import EventsExecutor
         self.executor = EventsExecutor(context=self.context)
         for node in self.nodes.values():
             self.executor.add_node(node)
         self.plant = self.nodes['plant']
-        self.logger = self.nodes['logger']
+        self.logger = self.nodes['logger'] if self.in_process_logger else self.recorder
         self.event_log = EventLog(run_dir / 'events.jsonl')
         self.plant.event_hooks.append(self.event_log.add)
         self.closed = False
@@ -128,6 +141,19 @@ class Bench:
     def cycle(self) -> float:
         """Engine cycles run so far (the plant's reference)."""
         return self.plant.engine_cycle()
+
+    def wait_for_recorder(self) -> str | None:
+        """The logger process subscribed to everything it records: then the plant sends
+        its first period again (what went out before it is not counted). None, or why
+        the bench cannot record."""
+        from emva_ros.tools.recorder import wait_matched
+        batched = schema.BATCHED if self.recorder.parameters.get('batched', True) else ()
+        direct = {t for t in self.recorder.topics if t.lstrip('/') not in batched}
+        why = wait_matched(list(self.nodes.values()),
+                           direct | {schema.absolute(schema.BATCH)}, self.recorder)
+        if why is None:
+            self.plant.announce()
+        return why
 
     def wait_for_controller(self, timeout: float) -> bool:
         """External controller: spin until a node publishes emva/command (True), or
@@ -150,6 +176,10 @@ class Bench:
         Ctrl-C); return the summary. With an external controller, first wait ``wait``
         seconds at most for it."""
         from rclpy.executors import ExternalShutdownException
+        if not self.in_process_logger:
+            why = self.wait_for_recorder()
+            if why:
+                return self.finish(0.0, 0.0, True, why)
         if self.external and not self.wait_for_controller(wait):
             return self.finish(0.0, 0.0, True, f'no controller published on '
                                f'{schema.COMMAND} within {wait:.0f} s')
@@ -189,10 +219,16 @@ class Bench:
         return total
 
     def drain(self, timeout: float = 5.0) -> bool:
-        """Stop stepping and spin until the logger has every published message."""
+        """Stop stepping and spin until the logger has every published message (a
+        logger process: until the last commands are in; the acks are awaited at shutdown)."""
         self.plant.pause()
         self.plant.close()  # the event record in progress
         end = time.monotonic() + timeout
+        if not self.in_process_logger:
+            until = time.monotonic() + 0.05
+            while time.monotonic() < until and self.context.ok():
+                self.executor.spin_once(timeout_sec=0.01)
+            return True
         while time.monotonic() < end and self.context.ok():
             got = self.logger.stats()['by_topic']
             if all(got.get(t, 0) >= n for t, n in self.sent().items()):
@@ -223,11 +259,15 @@ class Bench:
         self.executor.shutdown()
         if self.context.ok():
             self.context.try_shutdown()
+        if not self.in_process_logger:
+            self.recorder.close()  # SIGINT: it writes what it received and closes the bag
 
     def finish(self, wall: float, sim: float, interrupted: bool,
                error: str | None = None) -> dict[str, Any]:
         """Close events and the bag, shut ROS down, write summary.json."""
         self.plant.close()  # the record in progress (kept even if it cannot be sent)
+        if not self.in_process_logger:
+            self.shutdown()  # every message acknowledged by the logger process, then stop it
         self.logger.close()
         log = self.logger.stats()
         sent = self.sent()
@@ -358,7 +398,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     for key in ('plant', 'actuator_seed', 'sensing', 'rpm', 'cycles', 'controller', 'out',
-                'real_time_factor'):
+                'real_time_factor', 'recorder'):
         if getattr(args, key) is not None:
             settings[key] = getattr(args, key)
     isolate_dds()
