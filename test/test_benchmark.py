@@ -20,6 +20,9 @@ def test_benchmark_quick_run(tmp_path):
     assert r['processes']['steps_per_s'] > 0
     assert r['plant_core']['plant_us_per_period'] > 0
     assert r['logger']['lost'] == 0 and r['logger']['recorded'] == r['logger']['sent']
+    assert r['logger_batched']['lost'] == 0 and r['logger_batched']['batch'] == 40
+    for name, t in r['topologies'].items():  # every arrangement records all it is sent
+        assert t['real_time_factor'] > 0 and t['recorded'] == t['published'] > 0, name
     assert 'growth_mb' in r['memory']
     assert r['sweep']['points_per_s_1'] > 0 and r['sweep']['points_per_s_2'] > 0
     assert r['sweep']['worker_rss_mb_2'] > 0 and r['sweep']['bench_vs_point'] > 0

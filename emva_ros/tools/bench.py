@@ -147,10 +147,11 @@ class Bench:
         its first period again (what went out before it is not counted). None, or why
         the bench cannot record."""
         from emva_ros.tools.recorder import wait_matched
-        batched = schema.BATCHED if self.recorder.parameters.get('batched', True) else ()
+        batches = self.recorder.parameters.get('batched', True)
+        batched = schema.BATCHED if batches else ()
         direct = {t for t in self.recorder.topics if t.lstrip('/') not in batched}
-        why = wait_matched(list(self.nodes.values()),
-                           direct | {schema.absolute(schema.BATCH)}, self.recorder)
+        why = wait_matched(list(self.nodes.values()), direct | (
+            {schema.absolute(schema.BATCH)} if batches else set()), self.recorder)
         if why is None:
             self.plant.announce()
         return why

@@ -87,77 +87,35 @@ def ping_pong(executor_name: str, trips: int) -> float:
 
 
 def bench_in_process(cycles: float, rpm: float = 3000.0, logger: dict | None = None,
-                     recorder: list[str] | None = None) -> dict:
+                     recorder: str = 'node') -> dict:
     """Lockstep bench, logging on: achieved real-time factor and steps/s. ``logger``:
-    parameters of its logger node; ``recorder``: a logger's arguments to start as a
-    second process (its bag's count is ``recorder_messages``) before the loop steps."""
+    parameters of its logger; ``recorder``: 'node' (in the bench's process) or 'process'."""
     import psutil
 
     from emva_ros.tools.bench import Bench, load_settings
     s = load_settings('bench.yaml')
-    s.update(cycles=max(int(cycles), 1), rpm=rpm)
+    s.update(cycles=max(int(cycles), 1), rpm=rpm, recorder=recorder)
     s['logger'] = logger or {}
     run_dir = Path(tempfile.mkdtemp()) / 'run'
     run_dir.mkdir()
-    proc = recorder_process(run_dir, recorder) if recorder else None
     bench = Bench(s, run_dir, quiet=True)
-    if proc is not None:
-        wait_for_recorder(bench, recorder)
     summary = bench.run()
-    extra = {} if proc is None else {'recorder_messages': stop_recorder(proc, run_dir)}
-    return {**extra, 'sim_time_s': summary['sim_time_s'], 'wall_time_s': summary['wall_time_s'],
+    return {'sim_time_s': summary['sim_time_s'], 'wall_time_s': summary['wall_time_s'],
             'real_time_factor': summary['real_time_factor'],
             'steps_per_s': summary['control_steps'] / summary['wall_time_s'],
             'messages_recorded': summary['bag_messages'], 'bag': summary['bag'],
-            'published': sum(n for node in bench.nodes.values()
-                             for t, n in node.sent.items() if t != '/emva/batch'),
+            'published': sum(summary['published'].values()),
             'messages_lost': sum(summary['published'].values()) - summary['bag_messages'],
             'rss_mb': psutil.Process().memory_info().rss / 2**20}
 
 
-def recorder_process(run_dir: Path, args: list[str]) -> subprocess.Popen:
-    """A logger node in a process of its own, recording into <run_dir>/recorder."""
-    from emva_ros.tools.ros2run import resolve
-    return subprocess.Popen([str(resolve('emva_ros', 'logger')), '--ros-args', '-p',
-                             'use_sim_time:=true', '-p', f'output_dir:={run_dir}', '-p',
-                             'bag_name:=recorder', *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-
-
-def wait_for_recorder(bench, args: list[str]) -> None:
-    """Hold the plant until the second-process logger subscribes to what it records (the
-    batch, or the per-period state), so it misses nothing; then let the loop go."""
-    plant, controller = bench.plant, bench.nodes['controller']
-    pub = (plant.pub_state if 'batched:=false' in args else plant.pub_batch).pub
-    plant.paused = True  # no re-sends; and no commands (the controller is not spun)
-    bench.executor.remove_node(controller)
-    end = time.monotonic() + 30
-    while pub.get_subscription_count() == 0 and time.monotonic() < end:  # matched
-        bench.executor.spin_once(timeout_sec=0.05)
-    for _ in range(20):  # its other subscriptions (0.5 s graph checks) come with it
-        bench.executor.spin_once(timeout_sec=0.05)
-    plant.paused = False  # the re-send timer restarts the loop
-    bench.executor.add_node(controller)
-
-
-def stop_recorder(proc: subprocess.Popen, run_dir: Path) -> int:
-    """Let the second-process logger catch up, stop it (SIGINT), count its bag."""
-    import yaml
-    time.sleep(2.0)
-    proc.send_signal(2)
-    proc.wait(timeout=30)
-    meta = yaml.safe_load((run_dir / 'recorder' / 'metadata.yaml').read_text())
-    return meta['rosbag2_bagfile_information']['message_count']
-
-
-TOPOLOGIES = {  # name: (logger node parameters, second-process logger arguments)
-    'loop alone (events recorded only)': ({'topics': ['/emva/valve_events']}, None),
-    'loop + logger, one process, batches': ({}, None),
-    'loop + logger, one process, per period': ({'batched': False}, None),
-    'loop | logger in a 2nd process, batches': ({'topics': ['/emva/valve_events']},
-                                                ['-p', 'batched:=true']),
-    'loop | logger in a 2nd process, per period': ({'topics': ['/emva/valve_events']},
-                                                   ['-p', 'batched:=false']),
+EVENTS_ONLY = {'topics': ['/emva/valve_events']}
+TOPOLOGIES = {  # name: (logger parameters, where the logger runs)
+    'loop alone (events recorded only)': (EVENTS_ONLY, 'node'),
+    'loop + logger, one process, batches': ({}, 'node'),
+    'loop + logger, one process, per period': ({'batched': False}, 'node'),
+    'loop | logger in a 2nd process, batches': ({}, 'process'),
+    'loop | logger in a 2nd process, per period': ({'batched': False}, 'process'),
 }
 
 
@@ -173,7 +131,7 @@ def topologies(cycles: int, rounds: int) -> dict:
         rtfs = [r['real_time_factor'] for r in rs]
         out[name] = {'real_time_factor': median_high(rtfs), 'runs': rtfs,
                      'published': rs[-1]['published'],
-                     'recorded': rs[-1].get('recorder_messages', rs[-1]['messages_recorded'])}
+                     'recorded': rs[-1]['messages_recorded']}
     return out
 
 
