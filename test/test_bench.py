@@ -246,8 +246,12 @@ def test_a_free_running_plant_samples_the_reference_trajectory(make_bench, tmp_p
     spin_until(bench.executor, done.done, timeout=30,
                what='the plant to see the reference reach the next cycle')
     summary = bench.finish(0.0, 0.0, False)
-    assert [e['kind'] for e in summary['events']] == ['opening', 'closing']
-    assert summary['totals']['missed_catches'] == 0
+    assert [e['kind'] for e in summary['events']] == ['opening', 'closing'], [
+        (e['kind'], e['command_time_s'], e['failure'], e['landing_velocity_m_s'])
+        for e in summary['events']]
+    assert summary['totals']['missed_catches'] == 0, [
+        (e['kind'], e['command_time_s'], e['failure'], e['landing_velocity_m_s'])
+        for e in summary['events']]
     assert not plant.watchdog_tripped
 
 

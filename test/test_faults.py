@@ -79,8 +79,9 @@ def test_bad_fault_values_are_refused(bad):
 
 
 def test_fault_parameters_and_watchdog_through_the_node(ros_context, executor):
-    """Live fault set -> fault event; free-running without commands -> watchdog,
-    coils de-energized; undecodable commands dropped; commands back -> recovered."""
+    """Live fault set -> fault event; free-running, time starts with the first command
+    (none: the plant holds still); commands that stop -> watchdog, coils de-energized;
+    undecodable commands dropped; commands back -> recovered."""
     import rclpy
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
@@ -106,10 +107,13 @@ def test_fault_parameters_and_watchdog_through_the_node(ros_context, executor):
     assert plant.plant.period == 1e-4
     assert plant.set_parameters([Parameter('fault.supply_scale', value=0.8)])[0].successful
     assert plant.plant.faults.supply_scale == 0.8
-    spin_for(executor, 0.5)  # well over 20 periods of 100 us without a command
-    assert plant.watchdog_tripped
-    assert plant.last_volts == (-plant.plant.supply, -plant.plant.supply)
+    spin_for(executor, 0.3)
+    assert plant.gate.steps == 0 and not plant.watchdog_tripped  # waits for a controller
     spin_until(executor, lambda: cmd.get_subscription_count() > 0, what='the plant')
+    cmd.publish(JointState(effort=[0.0, 0.0]))  # the first command starts the clock
+    spin_for(executor, 0.5)  # well over 20 periods of 100 us without a command
+    assert plant.gate.steps > 20 and plant.watchdog_tripped
+    assert plant.last_volts == (-plant.plant.supply, -plant.plant.supply)
     for junk in (b'\x00\x01\x00\x00\xff\xff', b'\x00\x00\x00\x00' + bytes(40)):
         cmd.publish(junk)  # truncated, then big-endian CDR: dropped, not a command
         spin_for(executor, 0.05)

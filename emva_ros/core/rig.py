@@ -32,7 +32,8 @@ class RigSettings:
                                      doc='upper-coil current of the initial closed pose (0: '
                                      "the actuator's holding current)")
     lockstep: bool = setting(True, live=False,
-                             doc='advance only when the command for the period has arrived')
+                             doc='advance only when the command for the period has arrived '
+                             '(false: on a wall timer, from the first command on)')
     real_time_factor: float = setting(1.0, '1', 0.0, 100.0,
                                       doc='simulated / wall time; 0 = as fast as possible')
     watchdog_periods: int = setting(50, '1', 1, 1_000_000,

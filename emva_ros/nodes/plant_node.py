@@ -4,12 +4,14 @@ Lockstep: at each control period t_k the plant publishes emva/state stamped t_k 
 every ``clock_period``), then waits for emva/command stamped t_k (and, when a reference
 publisher exists, for an emva/reference trajectory that covers t_k) before it advances.
 Free-running: a wall timer advances one period at a time and the latest command acts when
-it arrives. The real-time factor paces simulated time against wall time (0: as fast as
-possible, lockstep only).
+it arrives; time starts with the first command (until then the plant holds its initial
+state and re-sends it, as in lockstep, so a controller that starts late finds the valve
+where the run begins, not dropped from a coil left without current). The real-time
+factor paces simulated time against wall time (0: as fast as possible, lockstep only).
 
 The node is an adapter: the plant, its sensor and the event detection are a core
 ``Rig``; the gate and the pacing are ``core.lockstep``. The bench drives it through
-``stop_at_cycle``, ``pause``, ``finish``, ``events`` and ``counters``.
+``stop_at_cycle``, ``pause``, ``announce``, ``close``, ``event_hooks`` and ``counters``.
 """
 from __future__ import annotations
 
@@ -82,6 +84,7 @@ class PlantNode(ParamNode):
         self.reference: ReferenceSample | None = None  # the one of the period being stepped
         self.since_command = 0
         self.watchdog_tripped = False
+        self.commanded = False  # free-running: time starts with the first command
         self.last_volts = (0.0, 0.0)
         self.paused = False  # the bench stops stepping to drain in-flight messages
         self._stop_cycle: int | None = None  # pause after this many engine cycles
@@ -181,6 +184,7 @@ class PlantNode(ParamNode):
         if not self.settings.lockstep:
             self.last_volts = volts
             self.since_command = 0
+            self.commanded = True
             if self.watchdog_tripped:
                 self.watchdog_tripped = False
                 self.fault('watchdog_recovered', 'commands are arriving again')
@@ -293,6 +297,11 @@ class PlantNode(ParamNode):
 
     def free_run(self) -> None:
         if self.paused:
+            return
+        if not self.commanded:  # the stand starts when its controller first answers
+            if time.monotonic() - self._last_publish >= self.value('resend_period'):
+                self.resends += 1
+                self.publish(resend=True)
             return
         self.since_command += 1
         if self.since_command > self.settings.watchdog_periods and not self.watchdog_tripped:
