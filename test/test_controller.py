@@ -218,3 +218,20 @@ def test_the_timing_check_uses_the_laws_own_flights(paper):
     plan = ValveController(paper, law='pid').law.times(1)
     free = ValveController(paper, law='open_loop').law.times(1)
     assert plan.landing - plan.lead > free.landing - free.lead  # the soft approach is slow
+
+
+def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
+    """Issue 13's soft-seating finding (tools/seating.py): among the plans' catch-flux
+    profiles (constant flux, then the soft-capture flux) flown on the nominal model, every
+    closing that lands the armature at <= 0.25 m/s seats the valve at >= 1.5 m/s, and the
+    softest seating (< 0.3 m/s) costs a landing of >= 0.85 m/s. If this fails, the model
+    or the family changed: revisit the README's seating paragraph."""
+    from emva_ros.core import plan
+    from emva_ros.tools import seating
+    s = plan.plan_settings(ValveController(paper, ControllerSettings(), law='pid').settings)
+    rows = seating.two_stage(paper, s)
+    soft_landing = [r for r in rows if r[0] <= 0.25]
+    soft_seating = [r for r in rows if r[1] < 0.3]
+    assert soft_landing and soft_seating
+    assert min(r[1] for r in soft_landing) >= 1.5
+    assert min(r[0] for r in soft_seating) >= 0.85
