@@ -48,21 +48,27 @@ def test_node_executables_stop_cleanly_on_sigint_and_sigterm(name, sig, tmp_path
     assert 'Traceback' not in err.decode()
 
 
-@pytest.mark.parametrize('sig', (signal.SIGINT, signal.SIGTERM))
-def test_the_bench_stops_cleanly_on_sigint_and_sigterm(sig, tmp_path, launch):
-    """Mid-run: the bag is finalized (metadata.yaml, readable), summary.json says it
-    was interrupted, the exit status names the signal."""
-    import json
+def bench_recording(launch, tmp_path, *args) -> subprocess.Popen:
+    """A long open-loop bench run in tmp_path/run, once its bag holds 200 kB."""
     import time
-
-    from rosbags.rosbag2 import Reader
     proc = launch([resolve('emva_ros', 'bench'), '--cycles', '100000', '--out', tmp_path,
-                   '--name', 'run', '--controller', 'open_loop'], cwd=tmp_path)
+                   '--name', 'run', '--controller', 'open_loop', *args], cwd=tmp_path)
     mcap = tmp_path / 'run' / 'bag' / 'bag_0.mcap'
     end = time.monotonic() + 60
     while (not mcap.exists() or mcap.stat().st_size < 200_000) and time.monotonic() < end:
         assert proc.poll() is None, proc.communicate()[1].decode()[-2000:]
         time.sleep(0.1)
+    return proc
+
+
+@pytest.mark.parametrize('sig', (signal.SIGINT, signal.SIGTERM))
+def test_the_bench_stops_cleanly_on_sigint_and_sigterm(sig, tmp_path, launch):
+    """Mid-run: the bag is finalized (metadata.yaml, readable), summary.json says it
+    was interrupted, the exit status names the signal."""
+    import json
+
+    from rosbags.rosbag2 import Reader
+    proc = bench_recording(launch, tmp_path)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 128 + sig, err.decode()[-2000:]
@@ -81,14 +87,7 @@ def test_with_a_logger_process_even_a_killed_bench_leaves_a_closed_bag(sig, tmp_
     import time
 
     from rosbags.rosbag2 import Reader
-    proc = launch([resolve('emva_ros', 'bench'), '--cycles', '100000', '--out', tmp_path,
-                   '--name', 'run', '--controller', 'open_loop', '--recorder', 'process'],
-                  cwd=tmp_path)
-    mcap = tmp_path / 'run' / 'bag' / 'bag_0.mcap'
-    end = time.monotonic() + 60
-    while (not mcap.exists() or mcap.stat().st_size < 200_000) and time.monotonic() < end:
-        assert proc.poll() is None, proc.communicate()[1].decode()[-2000:]
-        time.sleep(0.1)
+    proc = bench_recording(launch, tmp_path, '--recorder', 'process')
     proc.send_signal(sig)
     proc.communicate(timeout=30)
     assert proc.returncode == (128 + sig if sig != signal.SIGKILL else -sig)
@@ -99,9 +98,13 @@ def test_with_a_logger_process_even_a_killed_bench_leaves_a_closed_bag(sig, tmp_
     assert meta.exists(), (tmp_path / 'run' / 'logger.log').read_text()[-6000:]
     with Reader(tmp_path / 'run' / 'bag') as r:
         assert r.message_count == sum(1 for _ in r.messages()) > 500
-    gone = subprocess.run(['pgrep', '-f', f'output_dir.*{tmp_path}'], capture_output=True)
-    logs = (tmp_path / 'run' / 'logger.log').read_text()
-    assert gone.returncode == 1 or 'logger_params' not in gone.stdout.decode(), logs[-2000:]
+    params = tmp_path / 'run' / 'logger_params.yaml'
+
+    def logger_running() -> bool:
+        return subprocess.run(['pgrep', '-f', str(params)], capture_output=True).returncode == 0
+    while logger_running() and time.monotonic() < spin:
+        time.sleep(0.1)
+    assert not logger_running(), (tmp_path / 'run' / 'logger.log').read_text()[-2000:]
 
 
 def test_bench_executable_answers_help():

@@ -219,10 +219,7 @@ class LoggerNode(ParamNode):
                 return
             if stamped:
                 t = leading_time_ns(data)
-                if t > self.newest:
-                    self.newest = t
-                    if self.early:  # now the simulated time is known
-                        self.release_early(t)
+                self.note_time(t)
             else:  # max(clock, newest): newest alone if it follows the recorded /clock
                 t = self.newest if self.newest_has_clock else \
                     max(clock.now().nanoseconds, self.newest)
@@ -249,11 +246,17 @@ class LoggerNode(ParamNode):
             self.received += 1
             if self.bag is None:
                 continue
-            if sim_time and t > self.newest:
-                self.newest = t
-                if self.early:
-                    self.release_early(t)
+            if sim_time:
+                self.note_time(t)
             self.record(topic, t if sim_time else now, raw)
+
+    def note_time(self, t: int) -> None:
+        """A recorded simulated time [ns]: the newest known, and once there is one, the
+        unstamped messages held for want of it are written."""
+        if t > self.newest:
+            self.newest = t
+            if self.early:
+                self.release_early(t)
 
     def release_early(self, t: int) -> None:
         """Write the unstamped messages held for want of a simulated time, at ``t``."""

@@ -299,9 +299,7 @@ class PlantNode(ParamNode):
         if self.paused:
             return
         if not self.commanded:  # the stand starts when its controller first answers
-            if time.monotonic() - self._last_publish >= self.value('resend_period'):
-                self.resends += 1
-                self.publish(resend=True)
+            self.resend()
             return
         self.since_command += 1
         if self.since_command > self.settings.watchdog_periods and not self.watchdog_tripped:
@@ -425,7 +423,8 @@ class PlantNode(ParamNode):
         self._last_publish = time.monotonic()
 
     def resend(self) -> None:
-        """Lockstep: nothing arrived for a while (start-up, lost message): re-send t_k."""
+        """Nothing arrived for a while (lockstep: start-up, lost message; free-running:
+        before the first command): re-send t_k."""
         if not self.paused and time.monotonic() - self._last_publish >= self.value('resend_period'):
             self.resends += 1
             self.publish(resend=True)

@@ -147,11 +147,11 @@ class Bench:
         its first period again (what went out before it is not counted). None, or why
         the bench cannot record."""
         from emva_ros.tools.recorder import wait_matched
-        batches = self.recorder.parameters.get('batched', True)
-        batched = schema.BATCHED if batches else ()
-        direct = {t for t in self.recorder.topics if t.lstrip('/') not in batched}
-        why = wait_matched(list(self.nodes.values()), direct | (
-            {schema.absolute(schema.BATCH)} if batches else set()), self.recorder)
+        from emva_ros.nodes.logger_node import BATCHED
+        topics = set(self.recorder.topics)
+        if self.recorder.parameters.get('batched', True):  # those come in the batch
+            topics = (topics - set(BATCHED)) | {schema.absolute(schema.BATCH)}
+        why = wait_matched(list(self.nodes.values()), topics, self.recorder)
         if why is None:
             self.plant.announce()
         return why
@@ -224,12 +224,12 @@ class Bench:
         logger process: until the last commands are in; the acks are awaited at shutdown)."""
         self.plant.pause()
         self.plant.close()  # the event record in progress
-        end = time.monotonic() + timeout
-        if not self.in_process_logger:
-            until = time.monotonic() + 0.05
+        if not self.in_process_logger:  # its counts come when it stops: 50 ms for the
+            until = time.monotonic() + 0.05  # answers to the last state
             while time.monotonic() < until and self.context.ok():
                 self.executor.spin_once(timeout_sec=0.01)
             return True
+        end = time.monotonic() + timeout
         while time.monotonic() < end and self.context.ok():
             got = self.logger.stats()['by_topic']
             if all(got.get(t, 0) >= n for t, n in self.sent().items()):
@@ -253,6 +253,8 @@ class Bench:
         if self.closed:
             return
         self.closed = True
+        if self.in_process_logger:
+            self.logger.close()  # the bag closed while its node still runs
         for node in self.nodes.values():
             settle(node)  # a logger in another process gets the last messages
         for node in self.nodes.values():
@@ -260,16 +262,14 @@ class Bench:
         self.executor.shutdown()
         if self.context.ok():
             self.context.try_shutdown()
-        if not self.in_process_logger:
-            self.recorder.close()  # SIGINT: it writes what it received and closes the bag
+        if not self.in_process_logger:  # after every ack: SIGINT, it drains and closes
+            self.recorder.close()
 
     def finish(self, wall: float, sim: float, interrupted: bool,
                error: str | None = None) -> dict[str, Any]:
         """Close events and the bag, shut ROS down, write summary.json."""
         self.plant.close()  # the record in progress (kept even if it cannot be sent)
-        if not self.in_process_logger:
-            self.shutdown()  # every message acknowledged by the logger process, then stop it
-        self.logger.close()
+        self.shutdown()  # the bag closed (a logger process: after every acknowledgement)
         log = self.logger.stats()
         sent = self.sent()
         own = self.nodes.get('controller')
@@ -277,7 +277,6 @@ class Bench:
         model = own.value('model') if own else None
         cycles = max(int(self.cycle()), 1)
         counters = self.plant.counters()
-        self.shutdown()
         events = self.event_log
         events.close()
         info = self.plant.info()

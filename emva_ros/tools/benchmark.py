@@ -260,14 +260,12 @@ def logger_alone(messages: int, batch: int = 0) -> dict:
         t0 = time.perf_counter()
         for k in range(messages):
             data = encode(k * 100_000, (float(k), 0.0, 0.0, 0.0), (0.0,) * 4, (0.0,) * 4)
-            if not batch:
-                pub.publish(data)
-            else:
+            if batch:
                 batcher.add(0, k * 100_000, data)
-                if len(batcher) == batch or k == messages - 1:
-                    pub.publish(batcher.take())
-                else:
-                    continue
+                if len(batcher) < batch and k < messages - 1:
+                    continue  # the batch is not full yet
+                data = batcher.take()
+            pub.publish(data)
             ex.spin_once(timeout_sec=0.0)
         while logger.written < messages and time.perf_counter() - t0 < 60:
             ex.spin_once(timeout_sec=0.01)

@@ -46,11 +46,11 @@ class RecorderProcess:
     """A logger node in a child process, with the in-process logger's ``stats``."""
 
     def __init__(self, run_dir: Path, parameters: dict[str, Any]) -> None:
+        from emva_ros.nodes.logger_node import DEFAULT_TOPICS
         from emva_ros.tools.ros2run import resolve
         self.run_dir = run_dir
         self.parameters = dict(parameters)
-        self.topics = list(self.parameters.get('topics') or
-                           [schema.absolute(t) for t in schema.TYPES if t != schema.BATCH])
+        self.topics = list(self.parameters.get('topics') or DEFAULT_TOPICS)
         path = run_dir / 'logger_params.yaml'
         path.write_text(yaml.safe_dump({'logger': {'ros__parameters': self.parameters}}))
         self.log = open(run_dir / 'logger.log', 'w')  # noqa: SIM115 - closed in close()
