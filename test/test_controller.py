@@ -235,3 +235,29 @@ def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
     assert soft_landing and soft_seating
     assert min(r[1] for r in soft_landing) >= 1.5
     assert min(r[0] for r in soft_seating) >= 0.85
+
+
+def test_a_stiffer_stem_seats_the_valve_softly_with_the_same_laws(paper):
+    """Why the valve seats at about 1.7 m/s (config/studies/stem.yaml): Table 2's stem
+    (k_m = 250 kN/m) is compressed 1.6 mm by the preload, so the valve meets its seat with
+    the armature still about 0.9 mm from its face, at the flight's speed. Ten times that
+    stiffness (the design changed, so the controller's model and plans follow) brings the
+    contact to 0.14 mm of the face: the same PID, through the sensors, seats the valve
+    below 0.6 m/s (0.39 in the study) and still lands the armature softly."""
+    from emva_ros.core.flight import ValveGeometry
+    stiff = paper.replace(mechanics={'k_m': 10.0 * paper.mechanics.k_m})
+    closing_gap = {}
+    for name, p in (('paper', paper), ('stiff', stiff)):
+        g = ValveGeometry(p)
+        closing_gap[name] = g.half + g.x_at_lift(0.0)  # armature gap at seat contact [m]
+    assert closing_gap['paper'] > 8e-4 > 2e-4 > closing_gap['stiff']
+    seat, land = {}, {}
+    for name, p in (('paper', paper), ('stiff', stiff)):
+        events = bench(p, 'pid').run(cycles_duration(6, 3000.0)).events[2:]
+        closings = [e for e in events if e.kind == 'closing']
+        assert closings and not [e.failure for e in events if e.missed]
+        seat[name] = max(e.seating_velocity for e in closings)
+        land[name] = max(e.landing_velocity for e in events)
+    assert seat['paper'] > 1.5
+    assert seat['stiff'] < 0.6
+    assert land['stiff'] < 0.3

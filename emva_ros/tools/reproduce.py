@@ -335,9 +335,11 @@ def realistic_section(p, seeds: int) -> list[str]:
     lines += ['', 'Verdict: with the true state and the exact model the flight laws land '
               'softly (the section above); through the sensors, on other actuators of the '
               'same design, under a force or a supply sag they do not know, they land '
-              'harder, and some catches fail. The valve seats at about 1.9 m/s on every '
-              'closing: the plan optimises the armature only. This is the bench as a test '
-              'stand is meant to show it; the closed-loop controllers are the next work.', '']
+              'harder, and some catches fail. The valve seats at about 1.7 m/s on every '
+              'closing: Table 2\'s soft stem (250 kN/m, compressed 1.6 mm by the preload) '
+              'puts the seat contact 0.9 mm before the armature reaches its face, at the '
+              'flight\'s speed (config/studies/stem.yaml: 0.4 m/s with a 2.5 MN/m stem). '
+              'This is the bench as a test stand is meant to show it.', '']
     return lines
 
 

@@ -1,4 +1,4 @@
-"""The controllers' robustness benchmark: two studies on Dask, one report.
+"""The controllers' robustness benchmark: five studies on Dask, one report.
 
     python -m emva_ros.tools.robustness [--out DIR] [--doc docs/robustness.md]
                                         [--scheduler ADDR] [--workers N]
@@ -7,7 +7,8 @@ Runs config/studies/nominal.yaml (each law on the nominal actuator, 600-6000 rpm
 factors.yaml (supply and an added valve force, one at a time), spread.yaml (30 drawn
 actuators alone) and robustness.yaml (each law x 3000/6000 rpm x the nominal actuator and 100
 drawn from the design's spread, each with a valve force of +-40 N the model lacks and the
-supply at 80 %), through the sensors, 20 warm-up cycles then 10 scored; resumes what a
+supply at 80 %) and stem.yaml (the stem stiffness that sets the seating speed), through
+the sensors, 20 warm-up cycles then 10 scored; resumes what a
 previous run left; writes each study's report and table under --out and the combined
 page to --doc. About 15 minutes on a 2-core machine.
 """
@@ -25,7 +26,7 @@ from emva_ros.study.report import group_summary, markdown_table, sensitivity, ta
 from emva_ros.study.runner import Journal, run_study
 from emva_ros.study.spec import load_study
 
-STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml')
+STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'stem.yaml')
 PAPER_GOAL = 0.23  # m/s, the seed paper's soft-landing goal
 
 
@@ -35,7 +36,8 @@ def section(name: str, folder: Path) -> list[str]:
     rows = Journal(folder).rows()
     frame = table(rows, study)
     by = [n for n in ('controller', 'rpm', 'fault.supply_scale',
-                      'plant.loads.disturbance_force') if n in study.grid]
+                      'plant.loads.disturbance_force', 'design.mechanics.k_m')
+          if n in study.grid]
     g = group_summary(frame, by)
     late = int(frame['timing_problem'].notna().sum())
     lines = [f'## {study.name}: {study.source.split("/")[-1]}', '',
