@@ -64,7 +64,9 @@ class PlantNode(ParamNode):
 
     SPECS = specs(RigSettings) + NODE_SPECS + specs(Faults) + specs(SensorSettings)
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, publish_now: bool = True, **kwargs: Any) -> None:
+        """``publish_now=False``: the first period waits for ``announce()`` (the bench, so
+        that a logger in another process sees every message the counts say)."""
         super().__init__('plant', **kwargs)
         self.settings = from_values(RigSettings, self._values)
         rs = self.settings
@@ -128,7 +130,8 @@ class PlantNode(ParamNode):
             wall_timer(self, self.value('resend_period'), self.resend)
         else:
             wall_timer(self, plant.period / (rs.real_time_factor or 1.0), self.free_run)
-        self.publish()
+        if publish_now:
+            self.publish()
 
     def info(self) -> dict[str, Any]:
         """What the plant tells its controller and reference (emva/plant_info): its period
@@ -380,7 +383,7 @@ class PlantNode(ParamNode):
                 self.flush_batch()
 
     def announce(self) -> None:
-        """Send the present period again, from scratch: what was gathered into the batch
+        """Send the present period (again, from scratch): what was gathered into the batch
         and counted before is dropped (the bench calls it once a logger in another
         process has matched, so that the bag holds exactly what the counts say)."""
         self.batch.take()

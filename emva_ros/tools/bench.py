@@ -114,7 +114,10 @@ class Bench:
         try:
             for n in (('logger',) if self.in_process_logger else ()) + (
                     'plant', 'reference') + (() if self.external else ('controller',)):
-                self.nodes[n] = kinds[n](context=self.context, parameter_overrides=overrides[n])
+                extra = {'publish_now': False} if n == 'plant' and not \
+                    self.in_process_logger else {}  # its first period waits for announce()
+                self.nodes[n] = kinds[n](context=self.context, parameter_overrides=overrides[n],
+                                         **extra)
         except BaseException:  # a refused parameter: leave nothing running
             for node in self.nodes.values():
                 node.destroy_node()
