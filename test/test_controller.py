@@ -6,6 +6,7 @@ import pytest
 
 from emva_ros.core.controller import ControllerSettings, ValveController
 from emva_ros.core.plant import Plant
+from emva_ros.core.reference import EngineSettings
 from emva_ros.core.simulation import bench, cycles_duration, measure
 
 
@@ -261,3 +262,33 @@ def test_a_stiffer_stem_seats_the_valve_softly_with_the_same_laws(paper):
     assert seat['paper'] > 1.5
     assert seat['stiff'] < 0.6
     assert land['stiff'] < 0.3
+
+
+def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
+    """At 4500 rpm the closing is released 1-2 ms after the opening lands, while the
+    holding coil still carries the catch flux (below the settled hold flux): its armature
+    starts sooner than from a settled hold. The sequencer predicts that shift from the
+    estimated flux (eq 6 at -supply), zero at a settled hold: the closings' median timing
+    error through the sensors is smaller than with the settled-hold lead alone (about 10
+    deg early without, 6 with; docs/robustness.md, nominal at 4500 rpm)."""
+    import emva_ros.core.controller as controller
+    ctl = ValveController(paper, law='pid')
+    lam_hold = ctl.magnet.flux(ctl.settings.hold_current, 0.0)
+    ctl.holding_flux = lam_hold
+    assert ctl.release_shift(-1) == 0.0
+    ctl.holding_flux = 0.7 * lam_hold
+    shift = ctl.release_shift(-1)
+    assert -ctl.law.times(-1).motion <= shift < -5.0 * ctl.period
+
+    def closings(deadband):
+        monkeypatch.setattr(controller, 'SHIFT_DEADBAND', deadband)
+        events = bench(paper, 'pid', EngineSettings(rpm=4500.0)).run(
+            cycles_duration(12, 4500.0)).events[8:]
+        return [e for e in events if e.kind == 'closing']
+    def median_error(events):
+        errors = sorted(abs(e.timing_error_deg) for e in events if not e.missed)
+        assert len(errors) >= 4
+        return errors[len(errors) // 2]
+    deadband = controller.SHIFT_DEADBAND
+    settled_only = median_error(closings(float('inf')))
+    assert median_error(closings(deadband)) < 0.8 * settled_only

@@ -36,6 +36,7 @@ __all__ = ['CONTROLLER_TYPE', 'LAWS', 'PAPER_LQR_GAIN', 'PAPER_PID_GAIN', 'Contr
            'Measurement', 'SwitchRecord', 'ValveController', 'ValveGeometry', 'measure']
 
 LAWS = tuple(LAW_CLASSES)
+SHIFT_DEADBAND = 2.0  # control periods: a smaller release shift is a settled hold's noise
 CONTROLLER_TYPE = Spec('controller_type', 'pid', choices=LAWS, doc='flight law')
 
 
@@ -68,6 +69,7 @@ class ValveController:
         self.last_demand = 0.0
         self.switches: list[SwitchRecord] = []
         self.finished: list[tuple[str, Flight]] = []  # (law, flight) ended; drained by users
+        self.holding_flux: float | None = None  # estimated flux of the holding coil [Wb]
 
     def _make_law(self, name: str, settings: ControllerSettings,
                   ready: bool = True) -> FlightLaw:
@@ -129,6 +131,10 @@ class ValveController:
              ) -> tuple[float, float]:
         """Voltages for the next period from measurement ``m``, the open command and (when
         there is one) the engine reference, by which the transitions are timed."""
+        # the flux of the coil that will hold the armature at the next release: a release
+        # from a fresh landing (catch flux) starts sooner than from a settled hold
+        self.holding_flux = (m.flux_lower if self.phase in ('open', 'opening')
+                             else m.flux_upper)
         self._advance_phase(m, self.command(valve_open, ref), ref)
         hold = self.settings.hold_current
         gap_u, gap_l = max(m.x_a + self.half, 0.0), max(self.half - m.x_a, 0.0)
@@ -154,8 +160,27 @@ class ValveController:
                               closing=self.law.times(-1))
 
     def lead_deg(self, direction: int, rpm: float) -> float:
-        """Crank degrees by which a transition is released before its requested angle."""
-        return 6.0 * rpm * (self.law.lead(direction) + 0.5 * self.period)
+        """Crank degrees by which a transition is released before its requested angle:
+        the law's predicted lead, corrected by the release's delay from the present
+        holding flux (``release_shift``)."""
+        lead = self.law.lead(direction) + self.release_shift(direction)
+        return 6.0 * rpm * (lead + 0.5 * self.period)
+
+    def release_shift(self, direction: int) -> float:
+        """How much later [s] than from a settled hold the armature starts to move if
+        released now: the holding coil's estimated flux is above or below the settled
+        hold flux, and the release drives it down at -(V + R i_hold) (eq 6). Negative
+        (sooner) right after a landing, while the catch flux is still below the hold
+        flux; never more than the law's motion time sooner; 0 within ``SHIFT_DEADBAND``
+        periods (a settled hold's estimate noise)."""
+        if self.holding_flux is None:
+            return 0.0
+        c, hold = self.p.coil, self.settings.hold_current
+        lam_hold = self.magnet.flux(hold + self.p.magnet.pm_bias_current, 0.0)
+        shift = (self.holding_flux - lam_hold) / (c.supply_voltage + c.resistance * hold)
+        if abs(shift) < SHIFT_DEADBAND * self.period:
+            return 0.0
+        return max(shift, -self.law.times(direction).motion)
 
     def command(self, valve_open: bool, ref: ReferenceSample | None) -> bool:
         """The open command the sequencer acts on: the reference's window, each edge
