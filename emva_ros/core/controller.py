@@ -7,8 +7,10 @@ Structure (as ros2_control's controller manager: one interface, switched between
   phase, so a law swap never loses the sequence.
 * A flight law (``core.laws``) gives the catching coil's current demand during the flight.
 * Timing: given the engine reference, each transition is released early by the active
-  law's predicted delay from release to 50 % lift (``law.lead``), so that the lift crosses
-  50 % at the requested crank angle; without a reference it follows the open command.
+  law's predicted delay from release to 50 % lift (``law.lead``, from a settled hold),
+  corrected by the holding coil's present flux (``release_shift``: a release soon after
+  a landing starts sooner), so that the lift crosses 50 % at the requested crank angle;
+  without a reference it follows the open command.
 * A flux loop turns a current demand into a voltage: ``V = R i + beta (lambda_ref -
   lambda) / T``, clipped to +-V_app (the driver's supply, Table 1).
 * A swap is bumpless: the new law's current demand is blended from the old one's over
