@@ -265,7 +265,7 @@ def test_a_stiffer_stem_seats_the_valve_softly_with_the_same_laws(paper):
 
 
 def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
-    """At 4500 rpm the closing is released 1-2 ms after the opening lands, while the
+    """At 4500 rpm the closing is released as soon as the opening lands, while the
     holding coil still carries the catch flux (below the settled hold flux): its armature
     starts sooner than from a settled hold. The sequencer predicts that shift from the
     estimated flux (eq 6 at -supply), zero at a settled hold: the closings' median timing
