@@ -99,6 +99,34 @@ def test_paced_run_never_runs_ahead_of_wall_time(make_bench):
         assert sim <= factor * (wall + 2e-3) + 1e-4
 
 
+def test_a_set_whose_law_cannot_be_set_up_is_undone(make_bench):
+    """A set that passes validation but whose flight plans cannot be made off the loop
+    (plan_max_time = 1 ms: no profile catches that fast) is refused on
+    emva/controller_events with the reason, the present law stays, and the parameter is
+    set back to what it was: a bad input loses nothing and leaves no false value."""
+    from rclpy.parameter import Parameter
+
+    bench = make_bench('undo', controller='pid', cycles=3)
+    node = bench.nodes['controller']
+    law, settings = node.ctl.law, node.ctl.settings
+    spin_until(bench.executor, lambda: bench.cycle() >= 1.0, timeout=60, what='cycle 1')
+    result = node.set_parameters([Parameter('plan_max_time', value=1e-3)])[0]
+    assert result.successful and node.value('plan_max_time') == 1e-3  # checked: builds
+    spin_until(bench.executor, lambda: node.pending_changes() == 0
+               and node.value('plan_max_time') == 0.0, timeout=60, what='the undo')
+    assert node.get_parameter('plan_max_time').value == 0.0
+    assert node.ctl.law is law and node.ctl.settings == settings
+    spin_until(bench.executor, lambda: bench.cycle() >= 3.0, timeout=60, what='cycle 3')
+    summary = bench.finish(0.0, 0.0, False)
+    events = [json.loads(raw[8:].split(b'\x00')[0]) for raw in
+              read_bag(Path(summary['bag']))['/emva/controller_events']]
+    refused = [e for e in events if e['kind'] == 'refused']
+    assert len(refused) == 1 and refused[0]['parameters'] == ['plan_max_time']
+    assert 'plan_max_time' in refused[0]['reason'] and refused[0]['restored'] == \
+        {'plan_max_time': 0.0}
+    assert not [e for e in summary['events'][2:] if e['missed']]
+
+
 def test_live_controller_swap_through_the_parameter_service(make_bench):
     """pid -> lqr -> open_loop while running; an invalid name is refused and changes
     nothing, the valve keeps opening and closing. Both swaps happen in flight, where the

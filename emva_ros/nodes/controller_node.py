@@ -13,9 +13,10 @@ law swapped out keeps what it learned and resumes it when swapped back. The sett
 ``core.flight.ControllerSettings`` are parameters with ranges (``pid.bandwidth`` ...,
 ``lqr.position`` ...; gains are redesigned on change and refused if the sampled loop would
 be unstable). A set is validated (the law is built) before anything changes, and a
-refused set leaves the running controller as it was. Each swap, and after each flight
-the learning law's state, is published on emva/controller_events; a learning update
-that diverged (and fell back to the last good state) on emva/faults.
+refused set leaves the running controller as it was; so does a set whose law cannot be
+set up (its flight plans are made off the loop): its parameters are set back. Each swap,
+and after each flight the learning law's state, is published on emva/controller_events;
+a learning update that diverged (and fell back to the last good state) on emva/faults.
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ import threading
 import time
 from typing import Any
 
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -74,6 +76,7 @@ class ControllerNode(ParamNode):
         self.encoder = JointStateEncoder(schema.COMMAND_LAYOUT.joints)
         self.cmd = b''  # the last command sent (serialized)
         self._next_law = None  # a law validated by a parameter set, applied after it
+        self._previous: dict[str, Any] = {}  # the values that set replaces
         self._ready: list = []  # laws prepared off the loop, for the next period
         self._ready_lock = threading.Lock()
         self._preparing = 0
@@ -122,6 +125,9 @@ class ControllerNode(ParamNode):
                                               **changed)
         except ValueError as exc:
             return str(exc)
+        # what the set replaces, restored if the law's set-up fails off the loop
+        self._previous = {k: self._values[k] for k, v in values.items()
+                          if k in self._values and v != self._values[k]}
         return None
 
     def apply(self, changes: dict[str, Any]) -> None:
@@ -131,13 +137,16 @@ class ControllerNode(ParamNode):
         if any(k.startswith('observer.') for k in changes):
             self.restart_estimator()
         prepared, self._next_law = self._next_law, None
+        previous, self._previous = self._previous, {}
         if prepared is None:
             return
         self._preparing += 1
-        threading.Thread(target=self._prepare, args=(prepared, time.monotonic(), changes),
+        threading.Thread(target=self._prepare,
+                         args=(prepared, time.monotonic(), changes, previous),
                          name='prepare_law', daemon=True).start()
 
-    def _prepare(self, prepared, started: float, changes: dict[str, Any]) -> None:
+    def _prepare(self, prepared, started: float, changes: dict[str, Any],
+                 previous: dict[str, Any]) -> None:
         """(In a thread.) The law's set-up; the result for the loop to take. It shares
         the interpreter with the loop, which steps on meanwhile, slower."""
         try:
@@ -146,22 +155,27 @@ class ControllerNode(ParamNode):
         except ValueError as exc:
             error = str(exc)
         with self._ready_lock:
-            self._ready.append((prepared, error, time.monotonic() - started, changes))
+            self._ready.append((prepared, error, time.monotonic() - started, changes,
+                                previous))
 
     def install_ready(self) -> None:
         """At a period: put in effect a law whose set-up is done, and say so on
         /emva/controller_events (``applied``, and ``switch`` for a new law; ``refused``
-        with the reason if its set-up failed: the present law stays)."""
+        with the reason if its set-up failed: the present law stays and the parameters
+        the set changed are set back to what they were, ``restored``)."""
         with self._ready_lock:
             ready, self._ready = self._ready, []
-        for prepared, error, waited, changes in ready:
+        for prepared, error, waited, changes, previous in ready:
             self._preparing -= 1
             t = self.state_time()
             names = sorted(changes)
             if error is not None:
                 self.pub_events.publish(json_msg({'t': t, 'kind': 'refused',
-                                                  'parameters': names, 'reason': error}))
-                self.get_logger().error(f'{", ".join(names)}: {error}; the present law stays')
+                                                  'parameters': names, 'reason': error,
+                                                  'restored': previous}))
+                self.get_logger().error(f'{", ".join(names)}: {error}; the present law '
+                                        f'stays, restored {previous}')
+                self.set_parameters([Parameter(k, value=v) for k, v in previous.items()])
                 continue
             old = self.ctl.law.name
             self.ctl.install(prepared, t)
