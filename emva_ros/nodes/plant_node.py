@@ -383,13 +383,10 @@ class PlantNode(ParamNode):
                 self.flush_batch()
 
     def announce(self) -> None:
-        """Send the present period (again, from scratch): what was gathered into the batch
-        and counted before is dropped (the bench calls it once a logger in another
-        process has matched, so that the bag holds exactly what the counts say)."""
-        self.batch.take()
-        for topic in (self.pub_clock, self.pub_state, self.pub_sensors, self.pub_forces):
-            self.sent.pop(topic.name, None)
-        self.publish(resend=True)
+        """Send the first period of a plant made with ``publish_now=False`` (the bench,
+        once a logger in another process has matched: nothing went out before it, so the
+        bag holds exactly what the counts say)."""
+        self.publish()
 
     def flush_batch(self) -> None:
         """Publish the batch gathered so far (each clock tick, on pause, re-send, close)."""

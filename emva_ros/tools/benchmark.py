@@ -100,12 +100,12 @@ def bench_in_process(cycles: float, rpm: float = 3000.0, logger: dict | None = N
     run_dir.mkdir()
     bench = Bench(s, run_dir, quiet=True)
     summary = bench.run()
+    published = sum(summary['published'].values())
     return {'sim_time_s': summary['sim_time_s'], 'wall_time_s': summary['wall_time_s'],
             'real_time_factor': summary['real_time_factor'],
             'steps_per_s': summary['control_steps'] / summary['wall_time_s'],
             'messages_recorded': summary['bag_messages'], 'bag': summary['bag'],
-            'published': sum(summary['published'].values()),
-            'messages_lost': sum(summary['published'].values()) - summary['bag_messages'],
+            'published': published, 'messages_lost': published - summary['bag_messages'],
             'rss_mb': psutil.Process().memory_info().rss / 2**20}
 
 
