@@ -221,6 +221,24 @@ def test_the_timing_check_uses_the_laws_own_flights(paper):
     assert plan.landing - plan.lead > free.landing - free.lead  # the soft approach is slow
 
 
+def test_a_higher_landing_goal_plans_shorter_flights_that_fit_more_speeds(paper):
+    """plan_landing_goal trades softness for time: at the default (out of reach on this
+    actuator) the opening plan is the softest found; at the paper's 0.23 m/s it lands
+    its model harder but sooner, still within the goal, and the default event then fits
+    at 4500 rpm, where the softest plans do not."""
+    from emva_ros.core.actuator import describe
+    from emva_ros.core.reference import for_actuator
+    engine = for_actuator(EngineSettings(), describe(paper))
+    soft = ValveController(paper, law='pid')
+    quick = ValveController(paper, ControllerSettings(plan_landing_goal=0.23), law='pid')
+    s, q = soft.law.plan(+1), quick.law.plan(+1)
+    assert s.landing_speed > soft.settings.plan_landing_goal  # the goal is out of reach
+    assert s.landing_speed < q.landing_speed <= 0.23
+    assert q.duration < s.duration - 5e-4
+    assert soft.timing_problem(engine, 4500.0) is not None
+    assert quick.timing_problem(engine, 4500.0) is None
+
+
 def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
     """Issue 13's soft-seating finding (tools/seating.py): among the plans' catch-flux
     profiles (constant flux, then the soft-capture flux) flown on the nominal model, every

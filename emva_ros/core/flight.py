@@ -168,6 +168,10 @@ class ControllerSettings:
     plan_max_time: float = setting(0.0, 's', 0.0, 0.1,
                                    doc='closed loop: longest planned flight (0: the '
                                    "actuator's flight window, two free half-periods)")
+    plan_landing_goal: float = setting(0.05, 'm/s', 0.0, 2.0,
+                                       doc='closed loop: a plan lands its model at or below '
+                                       'this speed as early as it can (else as softly as '
+                                       'it can); higher: shorter flights, harder landings')
     catch_timeout: float = setting(0.0, 's', 0.0, 0.1,
                                    doc='flight time after which the catch is abandoned (0: '
                                    'the flight window)')

@@ -10,7 +10,10 @@ the pull follow the rising spring load into the face.
 
 (flux, ramp_time) are searched on the model (``Plant`` with the sequencer: release drag,
 stem compliance, lash, damping are the model's): the earliest landing at or below
-``LANDING_GOAL``, else the softest, within ``plan_max_time``. The model's trajectory under
+``plan_landing_goal``, else the softest, within ``plan_max_time``. The softer the goal, the
+longer the final approach: on the paper's actuator the opening plan lands at 0.078 m/s
+8.7 ms after its release with the default 0.05 m/s goal, at 0.207 m/s after 7.6 ms with
+the paper's 0.23 m/s (docs/robustness.md, ``landing_goal``). The model's trajectory under
 the chosen profile (armature and valve, position and velocity, lift) is the reference.
 """
 from __future__ import annotations
@@ -31,7 +34,6 @@ if TYPE_CHECKING:
     from emva_ros.core.controller import ValveController
     from emva_ros.core.flight import Flight, Measurement
 
-LANDING_GOAL = 0.05  # m/s: a plan lands its model at most this fast if it can
 MOTION = 2e-4  # m: an armature this far from its starting face is moving (re-timing)
 Row = tuple[float, float, float, float, float]  # x_a, v_a, x_v, v_v, lift fraction
 
@@ -103,6 +105,7 @@ def plan_settings(s: ControllerSettings) -> ControllerSettings:
     """Only what the plan depends on (so a gain change does not re-plan)."""
     return ControllerSettings(hold_current=s.hold_current, flux_beta=s.flux_beta,
                               capture_margin=s.capture_margin, plan_max_time=s.plan_max_time,
+                              plan_landing_goal=s.plan_landing_goal,
                               catch_timeout=s.catch_timeout)
 
 
@@ -168,7 +171,7 @@ def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: 
     def score(flux: float, ramp: float) -> tuple[float, float, float, float]:
         """The earliest landing at or below the goal first, then the softest."""
         speed, t, _ = fly(flux, ramp)
-        return (t if speed <= LANDING_GOAL else math.inf, speed, flux, ramp)
+        return (t if speed <= settings.plan_landing_goal else math.inf, speed, flux, ramp)
 
     def search(fluxes, ramps):
         return min(score(f, r) for f in fluxes for r in ramps)
