@@ -80,11 +80,32 @@ def test_points_are_the_grid_times_the_draws_and_reproducible():
 
 
 def test_shipped_studies_load():
-    for name in ('robustness.yaml', 'nominal.yaml', 'design.yaml'):
+    from emva_ros.tools.robustness import STUDIES
+    for name in (*STUDIES, 'design.yaml'):
         study = load_study(name)
         assert study.size() > 1
     robust = load_study('robustness.yaml')
     assert robust.size() >= 5 * 2 * 101  # laws x speeds x (nominal + 100 drawn actuators)
+
+
+def test_a_point_with_the_oracle_model_plans_on_the_actuator_on_the_stand():
+    """model: oracle gives the controller the stand's actuator (the seed's instance with
+    its plant.* changes) as its model, as the controller node's model parameter does;
+    the default keeps the design's nominal actuator. The plans differ accordingly."""
+    from emva_ros.core.controller import ValveController
+    from emva_ros.study.point import PointSetup
+    body = {'study': 'k', 'cycles': 1, 'grid': {'model': ['nominal', 'oracle']},
+            'set': {'actuator_seed': 3, 'plant.loads.disturbance_force': 40.0}}
+    study = parse_study(body)
+    nominal, oracle = (PointSetup(study, p) for p in study.points())
+    assert nominal.model() == nominal.design.nominal != nominal.truth()
+    assert oracle.model() == oracle.truth()
+    assert oracle.model().loads.disturbance_force == 40.0
+    plans = [ValveController(s.model(), law='pid').law.plan(+1) for s in (nominal, oracle)]
+    assert plans[0].table != plans[1].table
+    with pytest.raises(StudyError) as err:
+        parse_study({**body, 'grid': {'model': ['exact']}})
+    assert err.value.key == 'grid.model' and 'not one of' in err.value.reason
 
 
 def event(cycle, landing, seating=None, missed=False, timing=1.0):

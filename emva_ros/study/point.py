@@ -74,6 +74,11 @@ class PointSetup:
         changes = self.changes('plant')
         return p.replace(**changes) if changes else p
 
+    def model(self) -> PlantParams:
+        """The controller's model: the design's nominal actuator, or with ``model: oracle``
+        the actuator on the stand (``truth``), as the controller node's ``model``."""
+        return self.truth() if self.settings.get('model') == 'oracle' else self.design.nominal
+
     @property
     def rpm(self) -> float:
         return float(self.values['rpm'])
@@ -110,7 +115,7 @@ def run_offline(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], 
     v = setup.values
     engine = from_values(EngineSettings, v)
     sim = bench(setup.truth(), setup.settings['controller'], engine,
-                model=setup.design.nominal, settings=from_values(ControllerSettings, v),
+                model=setup.model(), settings=from_values(ControllerSettings, v),
                 sensing=setup.settings['sensing'], sensors=from_values(SensorSettings, v),
                 observer=from_values(ObserverSettings, v),
                 period=float(setup.nodes['plant'].get('control_period', 1e-4)))
@@ -129,6 +134,8 @@ def run_nodes(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], st
     with tempfile.TemporaryDirectory(prefix='emva_point_') as tmp:
         d = Path(tmp)
         nodes = {n: {'ros__parameters': dict(p)} for n, p in setup.nodes.items()}
+        nodes['controller']['ros__parameters']['model'] = setup.settings.get('model',
+                                                                             'nominal')
         for cls, node in NODE_OF.items():
             names = set(field_names(cls))
             for k, val in setup.values.items():

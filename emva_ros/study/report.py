@@ -19,7 +19,7 @@ from emva_ros.study.spec import Study
 __all__ = ['table', 'sensitivity', 'write_report']
 
 TARGETS = ('landing_p95_m_s', 'seating_p95_m_s')
-CATEGORICAL = ('controller', 'sensing', 'actuator_seed')
+CATEGORICAL = ('controller', 'sensing', 'model', 'actuator_seed')
 
 
 def table(rows: dict[int, dict[str, Any]], study: Study) -> Any:
@@ -55,13 +55,19 @@ def sensitivity(frame: Any, study: Study) -> list[tuple[str, dict[str, float | N
                 scores[target] = None
                 continue
             x, y = ok[name], ok[target].astype(float)
-            if name in CATEGORICAL or x.dtype == object:
+            if categorical(name, x):
                 scores[target] = _eta(x, y)
             else:
                 scores[target] = abs(float(spearmanr(x.astype(float), y).statistic))
         out.append((name, scores))
     return sorted(out, key=lambda item: -max([v for v in item[1].values() if v is not None],
                                              default=-1.0))
+
+
+def categorical(name: str, values: Any) -> bool:
+    """Whether a varied parameter is a category (a name, a seed), not a number."""
+    from pandas.api.types import is_numeric_dtype
+    return name in CATEGORICAL or not is_numeric_dtype(values)
 
 
 def _fmt(v: Any) -> str:
@@ -141,7 +147,7 @@ def write_figures(frame: Any, study: Study, folder: Path) -> list[str]:
     plt.close(fig)
     names.append('histograms.png')
     for name in study.varied:
-        if name in CATEGORICAL or ok[name].dtype == object:
+        if categorical(name, ok[name]):
             continue
         fig, axes = plt.subplots(1, len(targets), figsize=(5 * len(targets), 3.4),
                                  squeeze=False)

@@ -22,11 +22,12 @@ A study (YAML, see config/studies/) names a base bench configuration and what va
                                         # point in the point's ROS domain, stopped after
 
 Parameter names are those of the parameter spec (msg_docs/parameters.md): the bench's
-``controller``, ``sensing``, ``actuator_seed``; every reference, controller, sensor,
-observer and fault parameter by its ROS name (``rpm``, ``pid.bandwidth``, ``sensor.seed``,
-``fault.supply_scale``); and the plant file's values as ``design.<section>.<key>`` (the
-design: the controller's model and every actuator drawn from its spread) or
-``plant.<section>.<key>`` (the actuator on the stand only: the controller does not know).
+``controller``, ``sensing``, ``actuator_seed`` and the controller's ``model``; every
+reference, controller, sensor, observer and fault parameter by its ROS name (``rpm``,
+``pid.bandwidth``, ``sensor.seed``, ``fault.supply_scale``); and the plant file's values
+as ``design.<section>.<key>`` (the design: the controller's model and every actuator drawn
+from its spread) or ``plant.<section>.<key>`` (the actuator on the stand only: the
+controller does not know it unless ``model: oracle``).
 """
 from __future__ import annotations
 
@@ -63,6 +64,9 @@ BENCH_SPECS = {s.name: s for s in (
     Spec('controller', 'pid', choices=CONTROLLER_TYPE.choices + ('external',),
          doc="flight law, or 'external' (mode nodes: the study's external command)"),
     Spec('sensing', 'sensors', choices=SENSING, doc='what the controller acts on'),
+    Spec('model', 'nominal', choices=('nominal', 'oracle'),
+         doc="the controller's model: the design's nominal actuator, or (oracle) the "
+         'actuator on the stand (its faults and sensors stay unknown)'),
     spec_of(RigSettings, 'actuator_seed'),
 )}
 STAT = ('median', 'p95', 'max')

@@ -1,4 +1,4 @@
-"""The controllers' robustness benchmark: five studies on Dask, one report.
+"""The controllers' robustness benchmark: eight studies on Dask, one report.
 
     python -m emva_ros.tools.robustness [--out DIR] [--doc docs/robustness.md]
                                         [--scheduler ADDR] [--workers N]
@@ -7,10 +7,13 @@ Runs config/studies/nominal.yaml (each law on the nominal actuator, 600-6000 rpm
 factors.yaml (supply and an added valve force, one at a time), spread.yaml (30 drawn
 actuators alone) and robustness.yaml (each law x 3000/6000 rpm x the nominal actuator and 100
 drawn from the design's spread, each with a valve force of +-40 N the model lacks and the
-supply at 80 %) and stem.yaml (the stem stiffness that sets the seating speed), through
-the sensors, 20 warm-up cycles then 10 scored; resumes what a
-previous run left; writes each study's report and table under --out and the combined
-page to --doc. About 15 minutes on a 2-core machine.
+supply at 80 %), stem.yaml (the stem stiffness that sets the seating speed),
+landing_goal.yaml and landing_goal_spread.yaml (how soft a landing the flight plans aim
+for against how long their flights take), all through the sensors, and knowledge.yaml
+(the same laws with the true actuator as their model and/or the true state, for
+comparison); 20 warm-up cycles then 10 scored; resumes what a previous run left; writes
+each study's report and table under --out and the combined page to --doc. About 25
+minutes on a 2-core machine.
 """
 from __future__ import annotations
 
@@ -26,7 +29,8 @@ from emva_ros.study.report import group_summary, markdown_table, sensitivity, ta
 from emva_ros.study.runner import Journal, run_study
 from emva_ros.study.spec import load_study
 
-STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'stem.yaml')
+STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'stem.yaml',
+           'landing_goal.yaml', 'landing_goal_spread.yaml', 'knowledge.yaml')
 PAPER_GOAL = 0.23  # m/s, the seed paper's soft-landing goal
 
 
@@ -35,9 +39,9 @@ def section(name: str, folder: Path) -> list[str]:
     study = load_study(name)
     rows = Journal(folder).rows()
     frame = table(rows, study)
-    by = [n for n in ('controller', 'rpm', 'fault.supply_scale',
-                      'plant.loads.disturbance_force', 'design.mechanics.k_m')
-          if n in study.grid]
+    first = ('controller', 'rpm', 'fault.supply_scale', 'plant.loads.disturbance_force')
+    by = [n for n in first if n in study.grid] + [
+        n for n in study.grid if n not in first and n != 'actuator_seed']  # seeds pooled
     g = group_summary(frame, by)
     late = int(frame['timing_problem'].notna().sum())
     lines = [f'## {study.name}: {study.source.split("/")[-1]}', '',
