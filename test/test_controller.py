@@ -224,19 +224,43 @@ def test_the_timing_check_uses_the_laws_own_flights(paper):
 def test_a_higher_landing_goal_plans_shorter_flights_that_fit_more_speeds(paper):
     """plan_landing_goal trades softness for time: at the default (out of reach on this
     actuator) the opening plan is the softest found; at the paper's 0.23 m/s it lands
-    its model harder but sooner, still within the goal, and the default event then fits
-    at 4500 rpm, where the softest plans do not."""
+    its model harder but sooner, still within the goal. With the soft plans alone the
+    default event does not fit at 4500 rpm; with the quick plans (plan_quick_goal, on by
+    default) flown where the soft ones do not fit, it does, and at 3000 rpm the soft
+    plans are still the ones flown."""
     from emva_ros.core.actuator import describe
     from emva_ros.core.reference import for_actuator
     engine = for_actuator(EngineSettings(), describe(paper))
-    soft = ValveController(paper, law='pid')
+    soft = ValveController(paper, ControllerSettings(plan_quick_goal=0.0), law='pid')
     quick = ValveController(paper, ControllerSettings(plan_landing_goal=0.23), law='pid')
     s, q = soft.law.plan(+1), quick.law.plan(+1)
     assert s.landing_speed > soft.settings.plan_landing_goal  # the goal is out of reach
     assert s.landing_speed < q.landing_speed <= 0.23
     assert q.duration < s.duration - 5e-4
     assert soft.timing_problem(engine, 4500.0) is not None
-    assert quick.timing_problem(engine, 4500.0) is None
+    scheduled = ValveController(paper, law='pid')
+    assert scheduled.timing_problem(engine, 4500.0) is None
+    args = (engine.open_deg, engine.close_deg)
+    assert not scheduled.law.quick_for(*args, 3000.0) and scheduled.law.quick_for(*args, 4500.0)
+    assert scheduled.law.plan(+1, quick=False).table == s.table
+    assert scheduled.law.plan(+1, quick=True).duration == q.duration
+
+
+def test_the_quick_plans_bring_the_6000_rpm_closings_nearer_their_angle(paper):
+    """At 6000 rpm the soft plans' opening lands too late for the closing to be released
+    on time: the closings come 40-65 deg late. The quick plans, flown there by default,
+    halve that, with no failed catch."""
+    import statistics
+    late = {}
+    for q in (0.0, 0.23):
+        sim = bench(paper, 'pid', EngineSettings(rpm=6000.0),
+                    settings=ControllerSettings(plan_quick_goal=q))
+        trace = sim.run(cycles_duration(8, 6000.0))
+        events = [e for e in trace.events if e.cycle >= 3]
+        assert events and not any(e.missed for e in events)
+        assert sim.controller.law.quick == (q > 0.0)
+        late[q] = statistics.median(e.timing_error_deg for e in events if e.kind == 'closing')
+    assert late[0.0] > 30.0 and late[0.23] < 0.6 * late[0.0]
 
 
 def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
@@ -283,12 +307,12 @@ def test_a_stiffer_stem_seats_the_valve_softly_with_the_same_laws(paper):
 
 
 def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
-    """At 4500 rpm the closing is released as soon as the opening lands, while the
-    holding coil still carries the catch flux (below the settled hold flux): its armature
-    starts sooner than from a settled hold. The sequencer predicts that shift from the
-    estimated flux (eq 6 at -supply), zero at a settled hold: the closings' median timing
-    error through the sensors is smaller than with the settled-hold lead alone (about 10
-    deg early without, 6 with; docs/robustness.md, nominal at 4500 rpm)."""
+    """At 4500 rpm with the soft plans alone (plan_quick_goal 0) the closing is
+    released as soon as the opening lands, while the holding coil still carries the catch
+    flux (below the settled hold flux): its armature starts sooner than from a settled
+    hold. The sequencer predicts that shift from the estimated flux (eq 6 at -supply),
+    zero at a settled hold: the closings' median timing error through the sensors is
+    smaller than with the settled-hold lead alone (about 10 deg early without, 6 with)."""
     import emva_ros.core.controller as controller
     ctl = ValveController(paper, law='pid')
     lam_hold = ctl.magnet.flux(ctl.settings.hold_current, 0.0)
@@ -300,7 +324,8 @@ def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
 
     def closings(deadband):
         monkeypatch.setattr(controller, 'SHIFT_DEADBAND', deadband)
-        events = bench(paper, 'pid', EngineSettings(rpm=4500.0)).run(
+        events = bench(paper, 'pid', EngineSettings(rpm=4500.0),
+                       settings=ControllerSettings(plan_quick_goal=0.0)).run(
             cycles_duration(12, 4500.0)).events[8:]
         return [e for e in events if e.kind == 'closing']
     def median_error(events):

@@ -3,7 +3,9 @@
 # its model at or below this speed as early as it can). The default, 0.05 m/s, is out of
 # reach on the paper's actuator, so the plans are the softest found (opening 0.078 m/s,
 # 8.7 ms); the paper's goal, 0.23 m/s, gives an opening plan of 0.207 m/s in 7.6 ms, which
-# fits the default valve event at 4500 rpm. Nominal actuator, through the sensors;
+# fits the default valve event at 4500 rpm. Each goal is flown at every speed here
+# (plan_quick_goal 0; by default the quick plans, goal 0.23 m/s, take over where the soft
+# ones do not fit the event: above about 4000 rpm). Nominal actuator, through the sensors;
 # 20 cycles of warm-up, then 10 scored.
 study: landing_goal
 base: bench.yaml
@@ -16,3 +18,4 @@ grid:
 set:
   actuator_seed: -1
   sensing: sensors
+  plan_quick_goal: 0.0

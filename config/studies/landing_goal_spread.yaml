@@ -12,3 +12,4 @@ grid:
 set:
   sensing: sensors
   rpm: 3000.0
+  plan_quick_goal: 0.0

@@ -10,7 +10,9 @@ Structure (as ros2_control's controller manager: one interface, switched between
   law's predicted delay from release to 50 % lift (``law.lead``, from a settled hold),
   corrected by the holding coil's present flux (``release_shift``: a release soon after
   a landing starts sooner), so that the lift crosses 50 % at the requested crank angle;
-  without a reference it follows the open command.
+  without a reference it follows the open command. Between flights the law is told
+  which of its plans fit the event at the engine's speed (``law.quick_for``: the soft
+  plans, or above about 4000 rpm on the paper's actuator the quick ones).
 * A flux loop turns a current demand into a voltage: ``V = R i + beta (lambda_ref -
   lambda) / T``, clipped to +-V_app (the driver's supply, Table 1).
 * A swap is bumpless: the new law's current demand is blended from the old one's over
@@ -109,6 +111,7 @@ class ValveController:
         if law is self.law:
             self.settings = settings
             return
+        law.quick = self.law.quick  # the same set of plans until the next hold
         if self.flight is not None:
             law.join(self.flight)
         if law.name != self.law.name:
@@ -137,6 +140,8 @@ class ValveController:
         # from a fresh landing (catch flux) starts sooner than from a settled hold
         self.holding_flux = (m.flux_lower if self.phase in ('open', 'opening')
                              else m.flux_upper)
+        if ref is not None and self.flight is None:  # the plans that fit the event
+            self.law.quick = self.law.quick_for(ref.open_deg, ref.close_deg, ref.rpm)
         self._advance_phase(m, self.command(valve_open, ref), ref)
         hold = self.settings.hold_current
         gap_u, gap_l = max(m.x_a + self.half, 0.0), max(self.half - m.x_a, 0.0)
@@ -157,9 +162,10 @@ class ValveController:
 
     def timing_problem(self, engine: EngineSettings, rpm: float) -> str | None:
         """Why the active law cannot meet the engine's valve timing at ``rpm`` with the
-        flights it plans on the model (``reference.timing_problem``), or None."""
-        return timing_problem(engine, self.actuator, rpm, opening=self.law.times(1),
-                              closing=self.law.times(-1))
+        flights it plans on the model for it (``reference.timing_problem``), or None."""
+        quick = self.law.quick_for(engine.open_deg, engine.close_deg, rpm)
+        return timing_problem(engine, self.actuator, rpm, opening=self.law.times(1, quick),
+                              closing=self.law.times(-1, quick))
 
     def lead_deg(self, direction: int, rpm: float) -> float:
         """Crank degrees by which a transition is released before its requested angle:

@@ -172,6 +172,10 @@ class ControllerSettings:
                                        doc='closed loop: a plan lands its model at or below '
                                        'this speed as early as it can (else as softly as '
                                        'it can); higher: shorter flights, harder landings')
+    plan_quick_goal: float = setting(0.23, 'm/s', 0.0, 2.0,
+                                     doc='closed loop: the landing goal of the quick plans, '
+                                     'flown where the soft ones do not fit the valve event '
+                                     'at the engine speed (0: never)')
     catch_timeout: float = setting(0.0, 's', 0.0, 0.1,
                                    doc='flight time after which the catch is abandoned (0: '
                                    'the flight window)')
@@ -204,6 +208,7 @@ class FlightLaw:
         self.model = ValveGeometry(p)
         self.magnet = make_magnet(p.magnet)
         self.i_max = p.coil.supply_voltage / p.coil.resistance
+        self.quick = False  # flying the quick plans (the sequencer sets it between flights)
 
     def start(self, flight: Flight) -> None:
         """A new flight begins (reset law state)."""
@@ -225,10 +230,16 @@ class FlightLaw:
         """Catching-coil current [A] >= 0."""
         raise NotImplementedError
 
-    def times(self, direction: int) -> 'FlightTimes':
+    def times(self, direction: int, quick: bool | None = None) -> 'FlightTimes':
         """Predicted times [s] from the release command to the armature's motion, 50 %
-        lift and landing (on the model)."""
+        lift and landing (on the model); of the quick or soft plans where a law has both
+        (default: the set it flies now)."""
         raise NotImplementedError
+
+    def quick_for(self, open_deg: float, close_deg: float, rpm: float) -> bool:
+        """Whether this law flies its quick plans for the valve event (50 % points at
+        ``open_deg`` and ``close_deg``) at ``rpm``; a law with one set: False."""
+        return False
 
     def lead(self, direction: int) -> float:
         """Predicted delay [s] from the release command to 50 % lift (on the model)."""

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import replace
 from typing import Sequence
 
 import control
@@ -39,10 +40,12 @@ from emva_ros.core.flight import (PAPER_LQR_GAIN, ControllerSettings, Flight,
                                   FlightLaw, Measurement, ValveGeometry, measure)
 from emva_ros.core.params import PlantParams
 from emva_ros.core.plan import MOTION, FlightPlan, Row, model_flight
-from emva_ros.core.reference import FlightTimes
+from emva_ros.core.reference import CYCLE_DEG, EngineSettings, FlightTimes
 
 
 SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
+REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves them this
+#                                    rest between landing and release (the engine's default)
 
 
 @functools.lru_cache(maxsize=64)
@@ -77,7 +80,7 @@ class OpenLoopLaw(FlightLaw):
         """Fly both directions on the model once for the predicted leads."""
         self.flights = {d: open_loop_times(self.p, self.s, self.period, d) for d in (1, -1)}
 
-    def times(self, direction: int) -> FlightTimes:
+    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
         return self.flights[direction]
 
     def demand(self, m: Measurement, flight: Flight) -> float:
@@ -86,29 +89,52 @@ class OpenLoopLaw(FlightLaw):
 
 class PlanLaw(FlightLaw):
     """The plan's flux as feed-forward, on the plan's time axis, plus a correction force
-    (none here). The time axis is re-timed once, when the armature starts to move."""
+    (none here). The time axis is re-timed once, when the armature starts to move.
+
+    Two sets of plans: the soft ones (``plan_landing_goal``) and the quick ones
+    (``plan_quick_goal``: harder landings, shorter flights), flown where the soft
+    opening's landing, a rest of ``REST`` and the closing's lead do not fit between the
+    valve event's 50 % points at the engine's speed (``quick_for``)."""
 
     path_domain = False  # feedback laws index the plan by position once moving
 
     def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
         super().__init__(p, s, period)
-        self.plans: dict[int, FlightPlan] = {}
+        self.plans: dict[tuple[int, bool], FlightPlan] = {}
         self.x50 = self.model.x_at_lift(0.5)  # armature position of the model's 50 % lift
+        self._choice: tuple[tuple[float, float, float], bool] | None = None
 
     def prepare(self) -> None:
-        """Compute both flight plans now (they take about a second each)."""
-        self.plan(+1)
-        self.plan(-1)
+        """Compute the flight plans now (about a second a direction; the quick ones
+        share the soft ones' search)."""
+        for quick in ((False, True) if self.s.plan_quick_goal else (False,)):
+            self.plan(+1, quick)
+            self.plan(-1, quick)
 
-    def plan(self, direction: int) -> FlightPlan:
-        """The plan for a direction (computed once per parameter set, cached)."""
-        if direction not in self.plans:
-            self.plans[direction] = FlightPlan(self.p, direction, self.s, self.period)
-        return self.plans[direction]
+    def plan(self, direction: int, quick: bool | None = None) -> FlightPlan:
+        """The plan for a direction, of the set flown now or the one asked for (computed
+        once per parameter set, cached)."""
+        quick = (self.quick if quick is None else quick) and self.s.plan_quick_goal > 0.0
+        key = (direction, quick)
+        if key not in self.plans:
+            s = replace(self.s, plan_landing_goal=self.s.plan_quick_goal) if quick else self.s
+            self.plans[key] = FlightPlan(self.p, direction, s, self.period)
+        return self.plans[key]
 
-    def times(self, direction: int) -> FlightTimes:
-        plan = self.plan(direction)
+    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
+        plan = self.plan(direction, quick)
         return FlightTimes(plan.motion_time, plan.lead, plan.duration)
+
+    def quick_for(self, open_deg: float, close_deg: float, rpm: float) -> bool:
+        if not self.s.plan_quick_goal:
+            return False
+        key = (open_deg, close_deg, rpm)
+        if self._choice is None or self._choice[0] != key:
+            span = ((close_deg - open_deg) % CYCLE_DEG) / (6.0 * max(rpm, 1e-9))
+            opening, closing = self.times(1, False), self.times(-1, False)
+            need = opening.landing - opening.lead + REST + closing.lead
+            self._choice = (key, span < need)
+        return self._choice[1]
 
     def start(self, flight: Flight) -> None:
         self.x_start: float | None = None
@@ -328,9 +354,9 @@ class LearningLaw(LqrLaw):
         self.resets = 0
         self.good = {d: (0.0, 0.0) for d in (1, -1)}
 
-    def times(self, direction: int) -> FlightTimes:
+    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
         a = self.advance[direction]  # released earlier by the learned advance
-        return FlightTimes(*(t + a for t in super().times(direction)))
+        return FlightTimes(*(t + a for t in super().times(direction, quick)))
 
     def adopt(self, old: FlightLaw) -> None:
         if isinstance(old, LearningLaw):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -126,7 +127,7 @@ class _ProfileFlight(FlightLaw):
     def capture_gap(self) -> float:
         return 0.0  # hold from contact on
 
-    def times(self, direction: int) -> FlightTimes:
+    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
         return FlightTimes(0.0, 0.0, 0.0)  # flown on its own clock: nothing to advance
 
 
@@ -142,46 +143,58 @@ def model_flight(p: PlantParams, s: ControllerSettings, law: FlightLaw, period: 
     return plant, ValveController(p, s, law, period, phase=start)
 
 
+def _fly(p: PlantParams, direction: int, settings: ControllerSettings, period: float,
+         flux: float, ramp: float) -> tuple[float, float, list[Row]]:
+    """(landing speed, landing time, trajectory) of the profile (flux, ramp) on the model
+    (inf, inf if it does not land within plan_max_time)."""
+    target = 'lower_pole' if direction > 0 else 'upper_pole'
+    geo = ValveGeometry(p)
+    law = _ProfileFlight(p, settings, period, flux, ramp,
+                         soft_capture_flux(p, settings, direction))
+    plant, ctl = model_flight(p, settings, law, period, direction)
+    path: list[Row] = []
+    for k in range(int(round(settings.plan_max_time / period))):
+        y = plant.y
+        path.append((y[0], y[2], y[1], y[3], geo.lift_of(y[1])))
+        hits = [i for i in plant.step(*ctl.step(measure(plant), direction > 0))
+                if i.surface == target]
+        if hits:
+            y = plant.y
+            path.append((direction * geo.half, 0.0, y[1], y[3], geo.lift_of(y[1])))
+            return hits[0].speed, (k + 1) * period, path
+    return math.inf, math.inf, path
+
+
+@functools.lru_cache(maxsize=32)
+def _coarse(p: PlantParams, direction: int, settings: ControllerSettings, period: float
+            ) -> tuple[tuple[float, float, float, float], ...]:
+    """(landing speed, landing time, flux, ramp) of the coarse grid of profiles: flown
+    once for every landing goal (``settings`` come without one)."""
+    soft = soft_capture_flux(p, settings, direction)
+    return tuple((*_fly(p, direction, settings, period, f, r)[:2], f, r)
+                 for f in np.linspace(0.1, 1.0, 10) * soft
+                 for r in np.arange(0.0, settings.plan_max_time, 0.5e-3))
+
+
 @functools.lru_cache(maxsize=32)
 def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: float
           ) -> tuple[float, float, float, float, tuple[Row, ...]]:
-    """Search (flux, ramp time) on the model. Returns (flux, ramp_time, soft_flux,
-    landing_speed, trajectory)."""
-    target = 'lower_pole' if direction > 0 else 'upper_pole'
-    soft = soft_capture_flux(p, settings, direction)
-    steps = int(round(settings.plan_max_time / period))
-    geo = ValveGeometry(p)
+    """Search (flux, ramp time) on the model: the coarse grid, then around its best.
+    Returns (flux, ramp_time, soft_flux, landing_speed, trajectory)."""
+    goal = settings.plan_landing_goal
 
-    def fly(flux: float, ramp: float) -> tuple[float, float, list[Row]]:
-        """(landing speed, landing time, trajectory) of a profile."""
-        law = _ProfileFlight(p, settings, period, flux, ramp, soft)
-        plant, ctl = model_flight(p, settings, law, period, direction)
-        path: list[Row] = []
-        for k in range(steps):
-            y = plant.y
-            path.append((y[0], y[2], y[1], y[3], geo.lift_of(y[1])))
-            hits = [i for i in plant.step(*ctl.step(measure(plant), direction > 0))
-                    if i.surface == target]
-            if hits:
-                y = plant.y
-                path.append((direction * geo.half, 0.0, y[1], y[3], geo.lift_of(y[1])))
-                return hits[0].speed, (k + 1) * period, path
-        return math.inf, math.inf, path
-
-    def score(flux: float, ramp: float) -> tuple[float, float, float, float]:
+    def best(flights):
         """The earliest landing at or below the goal first, then the softest."""
-        speed, t, _ = fly(flux, ramp)
-        return (t if speed <= settings.plan_landing_goal else math.inf, speed, flux, ramp)
+        return min((t if speed <= goal else math.inf, speed, flux, ramp)
+                   for speed, t, flux, ramp in flights)
 
-    def search(fluxes, ramps):
-        return min(score(f, r) for f in fluxes for r in ramps)
-
-    _, _, f0, r0 = search(np.linspace(0.1, 1.0, 10) * soft,
-                          np.arange(0.0, settings.plan_max_time, 0.5e-3))
-    _, speed, f1, r1 = search(np.linspace(0.94, 1.06, 5) * f0,
-                              np.clip(r0 + np.arange(-2, 3) * 1.25e-4, 0.0, None))
+    _, _, f0, r0 = best(_coarse(p, direction, replace(settings, plan_landing_goal=0.0),
+                                period))
+    _, speed, f1, r1 = best((*_fly(p, direction, settings, period, f, r)[:2], f, r)
+                            for f in np.linspace(0.94, 1.06, 5) * f0
+                            for r in np.clip(r0 + np.arange(-2, 3) * 1.25e-4, 0.0, None))
     if not math.isfinite(speed):
         raise ValueError(f'no flux profile catches the armature within '
                          f'plan_max_time = {settings.plan_max_time} s')
-    speed, _, path = fly(f1, r1)
-    return f1, r1, soft, speed, tuple(path)
+    speed, _, path = _fly(p, direction, settings, period, f1, r1)
+    return f1, r1, soft_capture_flux(p, settings, direction), speed, tuple(path)
