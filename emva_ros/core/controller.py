@@ -74,6 +74,7 @@ class ValveController:
         self.switches: list[SwitchRecord] = []
         self.finished: list[tuple[str, Flight]] = []  # (law, flight) ended; drained by users
         self.holding_flux: float | None = None  # estimated flux of the holding coil [Wb]
+        self._hold_flux = (-1.0, 0.0)  # (hold current [A], its settled flux [Wb])
 
     def _make_law(self, name: str, settings: ControllerSettings,
                   ready: bool = True) -> FlightLaw:
@@ -184,8 +185,11 @@ class ValveController:
         if self.holding_flux is None:
             return 0.0
         c, hold = self.p.coil, self.settings.hold_current
-        lam_hold = self.magnet.flux(hold + self.p.magnet.pm_bias_current, 0.0)
-        shift = (self.holding_flux - lam_hold) / (c.supply_voltage + c.resistance * hold)
+        if self._hold_flux[0] != hold:  # the settled hold flux, once per hold current
+            self._hold_flux = (hold, self.magnet.flux(hold + self.p.magnet.pm_bias_current,
+                                                      0.0))
+        shift = (self.holding_flux - self._hold_flux[1]) / (c.supply_voltage
+                                                            + c.resistance * hold)
         if abs(shift) < SHIFT_DEADBAND * self.period:
             return 0.0
         return max(shift, -self.law.times(direction).motion)
