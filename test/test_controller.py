@@ -263,6 +263,23 @@ def test_the_quick_plans_bring_the_6000_rpm_closings_nearer_their_angle(paper):
     assert late[0.0] > 30.0 and late[0.23] < 0.6 * late[0.0]
 
 
+def test_a_speed_change_switches_the_plans_between_flights_only(paper):
+    """The engine speeds up from 3000 to 6000 rpm (2e5 rpm/s) while the valve runs: the
+    law goes from its soft to its quick plans, the set never changes within a flight, and
+    no catch fails."""
+    sim = bench(paper, 'pid', EngineSettings(rpm=3000.0))
+    sim.run(cycles_duration(3, 3000.0))
+    sim.reference.update(rpm=6000.0, rpm_ramp=2e5)
+    law, seen = sim.controller.law, []
+    for _ in range(int(round(cycles_duration(6, 4500.0) / sim.plant.period))):
+        in_flight = sim.controller.flight is not None
+        sim.step()
+        seen.append((in_flight and sim.controller.flight is not None, law.quick))
+    assert not seen[0][1] and seen[-1][1]
+    assert all(a[1] == b[1] for a, b in zip(seen, seen[1:]) if b[0])
+    assert not any(e.missed for e in sim.trace.events)
+
+
 def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
     """Issue 13's soft-seating finding (tools/seating.py): among the plans' catch-flux
     profiles (constant flux, then the soft-capture flux) flown on the nominal model, every
