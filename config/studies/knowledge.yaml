@@ -3,7 +3,8 @@
 # its state (sensing: its observer on the sensors, or the true state). 20 actuators drawn
 # from config/paper.yaml's `spread`, full supply, no added force, 3000 rpm; 20 cycles of
 # warm-up, then 10 scored. Both oracles are for comparison only: a real controller has
-# neither.
+# neither. The true state carries no disturbance estimate (the observer's estimate of the
+# force the model does not explain, which the laws cancel).
 study: knowledge
 base: bench.yaml
 cycles: 10
