@@ -381,8 +381,9 @@ def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
     steps = bench.plant.gate.steps - steps0
     print(f'{steps} periods stepped in {applied["prepared_in_s"]:.2f} s of preparation')
     # it kept stepping meanwhile (a set-up in the callback stepped none), far slower: the
-    # set-up holds the interpreter most of the time (measured 60-100 periods/s)
-    assert steps > 20
+    # set-up holds the interpreter most of the time (since the quick plans share the soft
+    # ones' search it takes about 0.8 s: 100-260 periods alone, 19 in a loaded full suite)
+    assert steps >= 5
     assert ctl_node.ctl.settings.hold_current == pytest.approx(hold * 1.1)
     assert not done.done()
 
