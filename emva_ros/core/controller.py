@@ -36,10 +36,12 @@ from emva_ros.core.reference import (CYCLE_DEG, EngineSettings, ReferenceSample,
                                      timing_problem)
 from emva_ros.core.settings import Spec
 
-__all__ = ['CONTROLLER_TYPE', 'LAWS', 'PAPER_LQR_GAIN', 'PAPER_PID_GAIN', 'ControllerSettings',
-           'Measurement', 'SwitchRecord', 'ValveController', 'ValveGeometry', 'measure']
+__all__ = ['CONTROLLER_TYPE', 'LAWS', 'MODELS', 'PAPER_LQR_GAIN', 'PAPER_PID_GAIN',
+           'ControllerSettings', 'Measurement', 'SwitchRecord', 'ValveController',
+           'ValveGeometry', 'measure']
 
 LAWS = tuple(LAW_CLASSES)
+MODELS = ('nominal', 'oracle')  # the laws' model: the design's nominal actuator, or the truth
 SHIFT_DEADBAND = 2.0  # control periods: a smaller release shift is a settled hold's noise
 CONTROLLER_TYPE = Spec('controller_type', 'pid', choices=LAWS, doc='flight law')
 

@@ -144,13 +144,13 @@ def model_flight(p: PlantParams, s: ControllerSettings, law: FlightLaw, period: 
 
 
 def _fly(p: PlantParams, direction: int, settings: ControllerSettings, period: float,
-         flux: float, ramp: float) -> tuple[float, float, list[Row]]:
-    """(landing speed, landing time, trajectory) of the profile (flux, ramp) on the model
-    (inf, inf if it does not land within plan_max_time)."""
+         flux: float, ramp: float, soft: float) -> tuple[float, float, list[Row]]:
+    """(landing speed, landing time, trajectory) of the profile (flux, ramp, then the
+    soft-capture flux ``soft``) on the model (inf, inf if it does not land within
+    plan_max_time)."""
     target = 'lower_pole' if direction > 0 else 'upper_pole'
     geo = ValveGeometry(p)
-    law = _ProfileFlight(p, settings, period, flux, ramp,
-                         soft_capture_flux(p, settings, direction))
+    law = _ProfileFlight(p, settings, period, flux, ramp, soft)
     plant, ctl = model_flight(p, settings, law, period, direction)
     path: list[Row] = []
     for k in range(int(round(settings.plan_max_time / period))):
@@ -171,7 +171,7 @@ def _coarse(p: PlantParams, direction: int, settings: ControllerSettings, period
     """(landing speed, landing time, flux, ramp) of the coarse grid of profiles: flown
     once for every landing goal (``settings`` come without one)."""
     soft = soft_capture_flux(p, settings, direction)
-    return tuple((*_fly(p, direction, settings, period, f, r)[:2], f, r)
+    return tuple((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
                  for f in np.linspace(0.1, 1.0, 10) * soft
                  for r in np.arange(0.0, settings.plan_max_time, 0.5e-3))
 
@@ -181,7 +181,7 @@ def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: 
           ) -> tuple[float, float, float, float, tuple[Row, ...]]:
     """Search (flux, ramp time) on the model: the coarse grid, then around its best.
     Returns (flux, ramp_time, soft_flux, landing_speed, trajectory)."""
-    goal = settings.plan_landing_goal
+    goal, soft = settings.plan_landing_goal, soft_capture_flux(p, settings, direction)
 
     def best(flights):
         """The earliest landing at or below the goal first, then the softest."""
@@ -190,11 +190,11 @@ def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: 
 
     _, _, f0, r0 = best(_coarse(p, direction, replace(settings, plan_landing_goal=0.0),
                                 period))
-    _, speed, f1, r1 = best((*_fly(p, direction, settings, period, f, r)[:2], f, r)
+    _, speed, f1, r1 = best((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
                             for f in np.linspace(0.94, 1.06, 5) * f0
                             for r in np.clip(r0 + np.arange(-2, 3) * 1.25e-4, 0.0, None))
     if not math.isfinite(speed):
         raise ValueError(f'no flux profile catches the armature within '
                          f'plan_max_time = {settings.plan_max_time} s')
-    speed, _, path = _fly(p, direction, settings, period, f1, r1)
-    return f1, r1, soft_capture_flux(p, settings, direction), speed, tuple(path)
+    speed, _, path = _fly(p, direction, settings, period, f1, r1, soft)
+    return f1, r1, soft, speed, tuple(path)

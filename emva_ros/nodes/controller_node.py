@@ -29,7 +29,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from emva_ros.core.controller import CONTROLLER_TYPE, ControllerSettings, ValveController
+from emva_ros.core.controller import (CONTROLLER_TYPE, MODELS, ControllerSettings,
+                                      ValveController)
 from emva_ros.core.lockstep import ReferenceTrack
 from emva_ros.core.observer import SENSING, Observer, ObserverSettings, OracleEstimator
 from emva_ros.core.params import ConfigError, PlantParams, from_dict, load_plant_params
@@ -44,7 +45,7 @@ from emva_ros.wire.cdr import Joints, JointStateEncoder
 NODE_SPECS = (
     Spec('config', 'paper.yaml', live=False,
          doc="plant parameter file: the design whose nominal actuator is the laws' model"),
-    Spec('model', 'nominal', choices=('nominal', 'oracle'), live=False,
+    Spec('model', 'nominal', choices=MODELS, live=False,
          doc="the laws' model: the design's nominal actuator, or (oracle) the instance the "
          'plant simulates, from emva/plant_info'),
     Spec('sensing', 'sensors', choices=SENSING, live=False,

@@ -48,9 +48,10 @@ class PointSetup:
         self.settings = load_settings(study.base)
         self.nodes = node_parameters(self.settings['parameters'])
         self.inputs = {k: v for k, v in inputs.items() if k != 'point'}
-        for name in BENCH_SPECS:
+        for name, spec in BENCH_SPECS.items():  # the study's value, else the bench file's
             if name in self.inputs:
                 self.settings[name] = self.inputs[name]
+            self.settings.setdefault(name, spec.default)
         self.values: dict[str, Any] = {'rpm': self.settings['rpm']}
         for node in ('plant', 'reference', 'controller'):
             self.values.update(self.nodes[node])
@@ -77,7 +78,7 @@ class PointSetup:
     def model(self) -> PlantParams:
         """The controller's model: the design's nominal actuator, or with ``model: oracle``
         the actuator on the stand (``truth``), as the controller node's ``model``."""
-        return self.truth() if self.settings.get('model') == 'oracle' else self.design.nominal
+        return self.truth() if self.settings['model'] == 'oracle' else self.design.nominal
 
     @property
     def rpm(self) -> float:
@@ -134,8 +135,7 @@ def run_nodes(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], st
     with tempfile.TemporaryDirectory(prefix='emva_point_') as tmp:
         d = Path(tmp)
         nodes = {n: {'ros__parameters': dict(p)} for n, p in setup.nodes.items()}
-        nodes['controller']['ros__parameters']['model'] = setup.settings.get('model',
-                                                                             'nominal')
+        nodes['controller']['ros__parameters']['model'] = setup.settings['model']
         for cls, node in NODE_OF.items():
             names = set(field_names(cls))
             for k, val in setup.values.items():

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from emva_ros.core.controller import CONTROLLER_TYPE
+from emva_ros.core.controller import CONTROLLER_TYPE, MODELS
 from emva_ros.core.faults import Faults
 from emva_ros.core.flight import ControllerSettings
 from emva_ros.core.observer import SENSING, ObserverSettings
@@ -64,7 +64,7 @@ BENCH_SPECS = {s.name: s for s in (
     Spec('controller', 'pid', choices=CONTROLLER_TYPE.choices + ('external',),
          doc="flight law, or 'external' (mode nodes: the study's external command)"),
     Spec('sensing', 'sensors', choices=SENSING, doc='what the controller acts on'),
-    Spec('model', 'nominal', choices=('nominal', 'oracle'),
+    Spec('model', 'nominal', choices=MODELS,
          doc="the controller's model: the design's nominal actuator, or (oracle) the "
          'actuator on the stand (its faults and sensors stay unknown)'),
     spec_of(RigSettings, 'actuator_seed'),

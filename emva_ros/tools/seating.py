@@ -5,8 +5,8 @@
 A closing flight ends twice: the valve meets its seat when the armature is still the
 stem's unloading plus the lash from the upper face (0.9 mm with Table 2's 250 kN/m stem,
 compressed 1.6 mm by the preload; config/studies/stem.yaml varies it), then the armature
-lands. The flight plans (core/plan.py) hold a
-constant catch-coil flux, then step to the soft-capture flux; this searches that family
+lands. The flight plans (core/plan.py) hold a constant catch-coil flux, then step to the
+soft-capture flux; this searches that family
 (and a three-stage one: a second flux level in between) on the model, flown from the open
 face with the plan's sequencer, and prints the Pareto front of (armature landing speed,
 valve seating speed): the softest seating reachable for each landing speed. Issue 13
