@@ -284,8 +284,10 @@ def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
     """Issue 13's soft-seating finding (tools/seating.py): among the plans' catch-flux
     profiles (constant flux, then the soft-capture flux) flown on the nominal model, every
     closing that lands the armature at <= 0.25 m/s seats the valve at >= 1.5 m/s, and the
-    softest seating (< 0.3 m/s) costs a landing of >= 0.85 m/s. If this fails, the model
-    or the family changed: revisit the README's seating paragraph."""
+    softest seating (< 0.3 m/s) costs a landing of >= 0.85 m/s: after the seat the
+    constant capture flux accelerates the armature over its last 0.9 mm. (The seated
+    plans, plan_seating_goal, fly that part on a speed reference instead.) If this fails,
+    the model or the family changed: revisit the README's seating paragraph."""
     from emva_ros.core import plan
     from emva_ros.tools import seating
     s = plan.plan_settings(ValveController(paper, ControllerSettings(), law='pid').settings)
@@ -295,6 +297,65 @@ def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
     assert soft_landing and soft_seating
     assert min(r[1] for r in soft_landing) >= 1.5
     assert min(r[0] for r in soft_seating) >= 0.85
+
+
+def test_a_seated_closing_plan_seats_and_lands_its_model_softly(paper):
+    """plan_seating_goal: the closing planned for the seat too (a late catch-flux ramp,
+    then the armature flown into its face) seats the model's valve at or below the goal,
+    lands its armature softly within the seated window, and reaches the seat later than
+    the default closing (1.4 ms on the paper's actuator: the valve's last part of the
+    closing slows down) but no later than the default closing's armature lands."""
+    from emva_ros.core.plan import SEATED_WINDOW
+    default = ValveController(paper, law='pid')
+    seated = ValveController(paper, ControllerSettings(plan_seating_goal=0.2), law='pid')
+    plan, base = seated.law.plan(-1), default.law.plan(-1)
+    assert base.fluxes is None and base.seating_speed is None
+    assert plan.fluxes is not None and len(plan.fluxes) == len(plan.table) - 1  # + landing
+    assert plan.seating_speed <= 0.2
+    assert plan.landing_speed <= 0.15
+    assert plan.seat_time < plan.duration <= SEATED_WINDOW * seated.settings.plan_max_time
+    assert base.seat_time < plan.seat_time <= base.duration
+    assert seated.law.timeout(-1) == SEATED_WINDOW * seated.law.timeout(+1)
+    assert seated.law.plan(+1).fluxes is None  # an opening has no seat to plan for
+
+
+def test_pid_seats_the_valve_softly_through_the_sensors_with_a_seated_plan(paper):
+    """On the nominal actuator at 3000 rpm, through the sensors, PID with the seated
+    closings (plan_seating_goal 0.2, the plan flown alone until the estimated valve
+    seats) seats the valve below 0.3 m/s where the default plans seat it above 1.5 m/s,
+    and lands the armature below 0.5 m/s, without a failed catch (docs/robustness.md,
+    seating: p95 seating 0.08, landing 0.32 m/s)."""
+    settings = ControllerSettings(plan_seating_goal=0.2)
+    events = bench(paper, 'pid', settings=settings).run(cycles_duration(8, 3000.0)).events
+    closings = [e for e in events[2:] if e.kind == 'closing']
+    assert len(closings) >= 6
+    assert not [e.failure for e in events if e.missed]
+    assert max(e.seating_velocity for e in closings) < 0.3
+    assert max(e.landing_velocity for e in events[2:]) < 0.5
+
+
+def test_learning_finds_the_pull_a_seated_closing_lacks(paper):
+    """A +40 N valve force the model lacks stops a seated closing short of its seat (the
+    plan reaches it at the edge of a stall). PID flies the plan alone until the seat, so
+    every closing fails; the learning law adds learning.seat_step after each closing
+    that passes the plan's seat late or not at all, then trims the pull from the
+    estimated approach speed there: within 12 cycles it has learned more than 15 N and
+    its last closings are caught, the valve seating below 0.6 m/s (the default plans
+    seat it at 1.4 m/s under this force)."""
+    pushed = paper.replace(loads={'disturbance_force': 40.0})
+    settings = ControllerSettings(plan_seating_goal=0.2)
+    pid = bench(pushed, 'pid', model=paper, settings=settings)
+    pid_closings = [e for e in pid.run(cycles_duration(4, 3000.0)).events
+                    if e.kind == 'closing']
+    assert pid_closings and all(e.missed for e in pid_closings)
+    sim = bench(pushed, 'learning', model=paper, settings=settings)
+    closings = [e for e in sim.run(cycles_duration(12, 3000.0)).events
+                if e.kind == 'closing']
+    assert closings[0].missed
+    assert sim.controller.law.state()['seat_pull_closing_n'] > 15.0
+    last = closings[-5:]
+    assert sum(e.missed for e in last) <= 1
+    assert max(e.seating_velocity for e in last) < 0.6
 
 
 def test_a_stiffer_stem_seats_the_valve_softly_with_the_same_laws(paper):

@@ -230,7 +230,7 @@ class ValveController:
                 f.least_gap = gap
             elif gap > f.least_gap + TURN_BACK:
                 f.turned_back = True
-            if captured or m.t - f.t0 > self.settings.catch_timeout:
+            if captured or m.t - f.t0 > self.law.timeout(f.direction):
                 f.captured = captured
                 self.phase = 'open' if f.direction > 0 else 'closed'
                 self.flight, self.blend, self.last_demand = None, None, 0.0

@@ -61,6 +61,8 @@ class Flight:
     captured: bool = False  # ended at the face (not abandoned at the timeout)
     least_gap: float = float('inf')  # the estimate's closest approach to the face [m]
     turned_back: bool = False  # the estimate fell back from its closest approach
+    seat_tau: float | None = None  # a seated closing: plan time [s] and estimated speed
+    seat_speed: float | None = None  # [m/s] where the armature passed the plan's seat
 
     def tau(self, t: float) -> float:
         """Time into the plan [s]: since the release, less the shift found when the
@@ -158,6 +160,14 @@ class ControllerSettings:
     learning_timing: float = setting(0.0, '1', 0.0, 1.0, name='learning.timing',
                                      doc='learning: fraction of the last timing error '
                                      'taken into the release advance')
+    learning_seat_step: float = setting(5.0, 'N', 0.0, 100.0, name='learning.seat_step',
+                                        doc='learning, seated closings: pull added before '
+                                        'the seat after a closing that passed the plan\'s '
+                                        'seat late or not at all')
+    learning_force_limit: float = setting(100.0, 'N', 0.0, 1e3, name='learning.force_limit',
+                                          doc='learning: bound on the learned pull before '
+                                          'the seat (beyond it the last good state is '
+                                          'restored)')
     learning_limit: float = setting(1.0, 'm/s', 0.0, 10.0, name='learning.limit',
                                     doc='learning: bound on the learned slowdown (beyond '
                                     'it the last good state is restored)')
@@ -172,6 +182,11 @@ class ControllerSettings:
                                        doc='closed loop: a plan lands its model at or below '
                                        'this speed as early as it can (else as softly as '
                                        'it can); higher: shorter flights, harder landings')
+    plan_seating_goal: float = setting(0.0, 'm/s', 0.0, 2.0,
+                                       doc='closed loop: closings planned for the valve\'s '
+                                       'seat too: the model seats at or below this speed '
+                                       'as early as it can, then the armature is flown '
+                                       'into its face (0: the landing alone)')
     plan_quick_goal: float = setting(0.23, 'm/s', 0.0, 2.0,
                                      doc='closed loop: the landing goal of the quick plans, '
                                      'flown where the soft ones do not fit the valve event '
@@ -240,6 +255,10 @@ class FlightLaw:
         """Whether this law flies its quick plans for the valve event (50 % points at
         ``open_deg`` and ``close_deg``) at ``rpm``; a law with one set: False."""
         return False
+
+    def timeout(self, direction: int) -> float:
+        """Flight time [s] after which a catch in ``direction`` is abandoned."""
+        return self.s.catch_timeout
 
     def lead(self, direction: int) -> float:
         """Predicted delay [s] from the release command to 50 % lift (on the model)."""

@@ -39,7 +39,7 @@ from emva_ros.core import linear
 from emva_ros.core.flight import (PAPER_LQR_GAIN, ControllerSettings, Flight,
                                   FlightLaw, Measurement, ValveGeometry, measure)
 from emva_ros.core.params import PlantParams
-from emva_ros.core.plan import MOTION, FlightPlan, Row, model_flight
+from emva_ros.core.plan import MOTION, SEATED_WINDOW, FlightPlan, Row, model_flight
 from emva_ros.core.reference import CYCLE_DEG, EngineSettings, FlightTimes
 
 
@@ -123,7 +123,12 @@ class PlanLaw(FlightLaw):
 
     def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
         plan = self.plan(direction, quick)
-        return FlightTimes(plan.motion_time, plan.lead, plan.duration)
+        return FlightTimes(plan.motion_time, plan.lead, plan.duration,
+                           plan.seat_time if direction < 0 else math.nan)
+
+    def timeout(self, direction: int) -> float:
+        seated = self.plan(direction).fluxes is not None  # its armature lands after the seat
+        return self.s.catch_timeout * (SEATED_WINDOW if seated else 1.0)
 
     def quick_for(self, open_deg: float, close_deg: float, rpm: float) -> bool:
         if not self.s.plan_quick_goal:
@@ -160,6 +165,9 @@ class PlanLaw(FlightLaw):
         row = plan.row(tau)
         if flight.t50 is None and d * (m.x_a - self.x50) >= 0.0:
             flight.t50 = m.t
+        if (plan.fluxes is not None and flight.seat_tau is None
+                and d * (m.x_a - plan.seat_x) >= 0.0):  # passing the plan's seat
+            flight.seat_tau, flight.seat_speed = flight.tau(m.t), d * m.v_a
         flight.landing = d * m.v_a
         pull = self.magnet.current_and_force(plan.flux_at(tau), gap)[1]
         return self.current_for(pull + self.correction(m, row, flight, tau), gap)
@@ -212,6 +220,13 @@ class FeedbackLaw(PlanLaw):
 
     def correction(self, m: Measurement, row: Row, flight: Flight, tau: float) -> float:
         d = flight.direction
+        if self.plan(d).fluxes is not None and m.x_v > self.model.seat + SEAT_BAND:
+            # a seated closing flies its plan alone until the estimated valve seats (plus
+            # what a law learned, seat_pull): the plan reaches the seat at the edge of a
+            # stall (on the paper's actuator 5 N less pull, or a ramp 0.05 ms later,
+            # stops the pair short), closer than the loop's corrections from the
+            # estimates can steer (docs: plan_seating_goal)
+            return self.seat_pull(d)
         row = self.reference(m, row, flight)
         if self.path_domain and flight.shift is not None:
             self.lag += (m.v_a - row[1]) * self.period
@@ -226,6 +241,10 @@ class FeedbackLaw(PlanLaw):
     def reference(self, m: Measurement, row: Row, flight: Flight) -> Row:
         """The reference the feedback tracks (the plan's row)."""
         return row
+
+    def seat_pull(self, direction: int) -> float:
+        """Pull [N] toward the face added to a seated closing's plan before the seat."""
+        return 0.0
 
     def feedback(self, m: Measurement, row: Row, flight: Flight) -> float:
         raise NotImplementedError
@@ -338,21 +357,28 @@ class LearningLaw(LqrLaw):
       the face or was abandoned gives back ``learning.step``;
     * ``advance`` [s]: added to the predicted lead, from the last on-time flight's timing
       error (the valve's 50 % crossing, estimated from the armature's) at
-      ``learning.timing``.
+      ``learning.timing``;
+    * ``pull`` [N], seated closings only (``plan_seating_goal``): added toward the face
+      before the seat, from where the armature's estimate passed the plan's seat: later
+      than SEAT_LATE behind the plan or not at all (it stalled short) adds
+      ``learning.seat_step``; else the approach speed's excess over the plan's there
+      takes ``learning.gain`` x the plan's ``seat_gain`` [N s/m] off.
 
     An update that is not finite or leaves its bounds falls back to the last good state
     (counted in ``resets``)."""
 
     name = 'learning'
     APPROACH = 1e-3  # m: the final approach, where the learned slowdown acts
+    SEAT_LATE = 3e-4  # s: a seated closing this far behind its plan at the seat stalled
 
     def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
         super().__init__(p, s, period)
         self.slowdown: dict[int, float] = {1: 0.0, -1: 0.0}
         self.advance: dict[int, float] = {1: 0.0, -1: 0.0}
+        self.pull: dict[int, float] = {1: 0.0, -1: 0.0}
         self.flights = {1: 0, -1: 0}
         self.resets = 0
-        self.good = {d: (0.0, 0.0) for d in (1, -1)}
+        self.good = {d: (0.0, 0.0, 0.0) for d in (1, -1)}
 
     def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
         a = self.advance[direction]  # released earlier by the learned advance
@@ -361,7 +387,11 @@ class LearningLaw(LqrLaw):
     def adopt(self, old: FlightLaw) -> None:
         if isinstance(old, LearningLaw):
             self.slowdown, self.advance = dict(old.slowdown), dict(old.advance)
+            self.pull = dict(old.pull)
             self.flights, self.resets, self.good = dict(old.flights), old.resets, dict(old.good)
+
+    def seat_pull(self, direction: int) -> float:
+        return self.pull[direction]
 
     def reference(self, m: Measurement, row: Row, flight: Flight) -> Row:
         d = flight.direction
@@ -373,25 +403,32 @@ class LearningLaw(LqrLaw):
         return (x, v - d * w * min(self.slowdown[d], d * v), xv, vv, lift)
 
     def finish(self, flight: Flight) -> None:
-        """Learn from the flight that ended."""
-        d, s = flight.direction, self.s
-        if flight.turned_back or not flight.captured:
+        """Learn from the flight that ended; a learned quantity that leaves its bounds (or
+        is not finite) falls back to its last good value."""
+        d, s, plan = flight.direction, self.s, self.plan(flight.direction)
+        stalled = plan.fluxes is not None and (
+            flight.seat_tau is None or flight.seat_tau > plan.seat_time + self.SEAT_LATE)
+        if stalled:  # a seated closing short of (or late at) the seat: more pull there
+            self.pull[d] += s.learning_seat_step
+        elif flight.turned_back or not flight.captured:
             self.slowdown[d] -= s.learning_step
         elif flight.landing is not None:
             self.slowdown[d] += s.learning_gain * (flight.landing - s.learning_target)
+        if plan.fluxes is not None and not stalled and flight.seat_speed is not None:
+            self.pull[d] -= s.learning_gain * plan.seat_gain * (flight.seat_speed
+                                                                - plan.seat_speed)
         if flight.on_time and flight.t50 is not None and flight.t_event is not None:
-            plan = self.plan(d)
             # the valve crosses 50 % the plan's stem lag after the armature passes x50
             lag = plan.lead - plan.time_at(self.x50)
             self.advance[d] += s.learning_timing * (flight.t50 + lag - flight.t_event)
         self.flights[d] += 1
-        if (math.isfinite(self.slowdown[d]) and abs(self.slowdown[d]) <= s.learning_limit
-                and math.isfinite(self.advance[d])
-                and abs(self.advance[d]) <= 0.25 * s.catch_timeout):
-            self.good[d] = (self.slowdown[d], self.advance[d])
-        else:
-            self.slowdown[d], self.advance[d] = self.good[d]
-            self.resets += 1
+        learned = (self.slowdown[d], self.advance[d], self.pull[d])
+        bounds = (s.learning_limit, 0.25 * s.catch_timeout, s.learning_force_limit)
+        ok = [math.isfinite(v) and abs(v) <= b for v, b in zip(learned, bounds)]
+        self.good[d] = tuple(v if k else g  # type: ignore[assignment]
+                             for v, g, k in zip(learned, self.good[d], ok))
+        self.slowdown[d], self.advance[d], self.pull[d] = self.good[d]
+        self.resets += ok.count(False)
 
     def state(self) -> dict[str, float]:
         """The learned state in brief (published after each flight)."""
@@ -399,7 +436,7 @@ class LearningLaw(LqrLaw):
                 'slowdown_opening_m_s': self.slowdown[1],
                 'slowdown_closing_m_s': self.slowdown[-1],
                 'advance_opening_s': self.advance[1], 'advance_closing_s': self.advance[-1],
-                'resets': self.resets}
+                'seat_pull_closing_n': self.pull[-1], 'resets': self.resets}
 
 
 LAW_CLASSES: dict[str, type[FlightLaw]] = {

@@ -15,16 +15,30 @@ longer the final approach: on the paper's actuator the opening plan lands at 0.0
 8.7 ms after its release with the default 0.05 m/s goal, at 0.207 m/s after 7.6 ms with
 the paper's 0.23 m/s (docs/robustness.md, ``landing_goal``). The model's trajectory under
 the chosen profile (armature and valve, position and velocity, lift) is the reference.
+
+A closing can be planned for the valve's seat as well (``plan_seating_goal`` > 0): with
+Table 2's soft stem the valve meets its seat while the armature is still about 0.9 mm from
+its face, so a catch flux that pulls the pair in fast enough to land the armature seats
+the valve at the speed of the whole flight (1.7 m/s). A seated plan holds the catching
+coil at zero flux until ``ramp_time``, then ramps it at ``slope`` [Wb/s] so that the pair
+reaches the seat slowly with the pull already built (a late ramp: the earliest model
+seating at or below the goal); from the seat on the armature is flown on the model along
+a speed reference into its face (``creep_pull``). The flux demanded at each period is
+the plan's feed-forward. Such a plan reaches the seat at the edge of a stall (5 N less
+pull on the paper's actuator stops the pair short, 5 N more seats it at 0.27 instead of
+0.15 m/s), so the feedback laws fly it alone until the seat (``laws.FeedbackLaw``), and
+``seat_gain`` gives the learning law its step for a pull the model lacks.
 """
 from __future__ import annotations
 
 import functools
 import math
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from emva_ros.core.events import TURN_BACK
 from emva_ros.core.flight import ControllerSettings, FlightLaw, ValveGeometry, measure
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
@@ -37,6 +51,19 @@ if TYPE_CHECKING:
 
 MOTION = 2e-4  # m: an armature this far from its starting face is moving (re-timing)
 Row = tuple[float, float, float, float, float]  # x_a, v_a, x_v, v_v, lift fraction
+# A seated closing after its seat: the armature's speed reference into its face is
+# min(CREEP_SPEED, sqrt(v_land^2 + 2 CREEP_BRAKING gap)), tracked on the model with a speed
+# loop of CREEP_GAIN [1/s]. v_land is plan_landing_goal, at least CREEP_LANDING (a zero
+# final speed would stall the armature short of its face). On the paper's actuator the
+# armature lands 3-3.5 ms after the seat (the catch flux rising toward saturation sets the
+# pace), at 0.06-0.07 m/s whatever the seating: so a seated closing may take SEATED_WINDOW
+# times the flight window (the valve's timing ends at the seat; the armature then has
+# the valve's closed time to land).
+CREEP_SPEED, CREEP_BRAKING, CREEP_GAIN, CREEP_LANDING = 1.0, 400.0, 6000.0, 0.02
+SEATED_WINDOW = 1.5
+SEAT_BAND = 5e-6  # m: a model valve stopped this close to its seat has arrived (a bounce)
+RAMP_SLOPES = (8.0, 12.0, 16.0, 22.0)  # Wb/s: the seated closings' catch-flux ramps (the
+#                                        supply's 24 V slews at most 24 Wb/s at zero current)
 
 
 class FlightPlan:
@@ -45,9 +72,25 @@ class FlightPlan:
     def __init__(self, p: PlantParams, direction: int, s: ControllerSettings,
                  period: float) -> None:
         self.direction, self.period = direction, period
-        (self.flux, self.ramp_time, self.soft_flux, self.landing_speed,
-         self.table) = _plan(p, direction, plan_settings(s), period)
+        ps = plan_settings(s)
+        seated = _seated(p, ps, period) if direction < 0 and ps.plan_seating_goal else None
+        self.fluxes: tuple[float, ...] | None = None  # a seated plan's flux per period
+        self.seating_speed: float | None = None  # the model's valve at its seat [m/s]
+        self.seat_gain = math.inf  # a seated plan's pull per approach speed [N s/m]
+        if seated is None:  # the armature's landing alone (or no seated plan catches)
+            (self.flux, self.ramp_time, self.soft_flux, self.landing_speed,
+             self.table) = _plan(p, direction, ps, period)
+        else:
+            (self.ramp_time, self.slope, self.seating_speed, self.landing_speed,
+             self.table, self.fluxes, self.seat_gain) = seated
         self.duration = len(self.table) * period
+        # the model's valve on its seat (a closing; the landing if it never seats first)
+        k_seat = next((k for k, row in enumerate(self.table)
+                       if direction < 0 and row[4] <= 0.0), len(self.table) - 1)
+        self.seat_time = period * k_seat
+        # the armature there: position [m] and approach speed [m/s] (the learning law's
+        # measure of a seated closing's approach)
+        self.seat_x, self.seat_speed = self.table[k_seat][0], direction * self.table[k_seat][1]
         lift = [row[4] for row in self.table]
         fractions = lift if direction > 0 else [1.0 - x for x in lift]
         k50 = next((k for k, f in enumerate(fractions) if f >= 0.5), len(fractions) - 1)
@@ -63,6 +106,9 @@ class FlightPlan:
 
     def flux_at(self, tau: float) -> float:
         """Planned catch-coil flux [Wb] ``tau`` seconds into the plan."""
+        if self.fluxes is not None:  # as the model was flown: held over each period
+            return self.fluxes[min(max(int(tau / self.period + 1e-9), 0),
+                                   len(self.fluxes) - 1)]
         return profile_flux(tau, self.flux, self.ramp_time, self.soft_flux)
 
     def row(self, tau: float) -> Row:
@@ -107,6 +153,7 @@ def plan_settings(s: ControllerSettings) -> ControllerSettings:
     return ControllerSettings(hold_current=s.hold_current, flux_beta=s.flux_beta,
                               capture_margin=s.capture_margin, plan_max_time=s.plan_max_time,
                               plan_landing_goal=s.plan_landing_goal,
+                              plan_seating_goal=s.plan_seating_goal,
                               catch_timeout=s.catch_timeout)
 
 
@@ -143,26 +190,160 @@ def model_flight(p: PlantParams, s: ControllerSettings, law: FlightLaw, period: 
     return plant, ValveController(p, s, law, period, phase=start)
 
 
+class Flown(NamedTuple):
+    """A flight on the model: the armature's landing speed [m/s] and time [s] after the
+    release command (inf: none within plan_max_time), its trajectory, and (closings
+    flown for the seat) the valve's first seat contact speed and time (inf: none)."""
+
+    landing: float
+    time: float
+    path: list[Row]
+    seating: float = math.inf
+    seat_time: float = math.inf
+
+
+def _flight(p: PlantParams, direction: int, settings: ControllerSettings, period: float,
+            law: FlightLaw, seated: bool = False, pull: float = 0.0) -> Flown:
+    """Fly ``law`` on the model from the start face (with ``pull`` [N] more toward the
+    target face on the armature than the model has). With ``seated`` the valve's seat is
+    recorded, and the flight ends unlanded where the armature turns back (``TURN_BACK``
+    short of its closest approach, as the events count a failed catch) or where the law
+    says it is done (``_SeatedFlight.done``)."""
+    target = 'lower_pole' if direction > 0 else 'upper_pole'
+    geo = ValveGeometry(p)
+    plant, ctl = model_flight(p, settings, law, period, direction)
+    plant.set_armature_force(direction * pull)
+    path: list[Row] = []
+    seat, least = (math.inf, math.inf), math.inf
+    for k in range(int(round(settings.plan_max_time / period))):
+        y = plant.y
+        path.append((y[0], y[2], y[1], y[3], geo.lift_of(y[1])))
+        impacts = plant.step(*ctl.step(measure(plant), direction > 0))
+        if seated:
+            seat = next(((i.speed, (k + 1) * period) for i in impacts
+                         if i.surface == 'seat' and seat[1] == math.inf), seat)
+            gap = geo.half - direction * plant.y[0]
+            least = min(least, gap)
+            if gap > least + TURN_BACK or getattr(law, 'done', False):
+                return Flown(math.inf, math.inf, path, *seat)
+        hits = [i for i in impacts if i.surface == target]
+        if hits:
+            y = plant.y
+            path.append((direction * geo.half, 0.0, y[1], y[3], geo.lift_of(y[1])))
+            return Flown(hits[0].speed, (k + 1) * period, path, *seat)
+    return Flown(math.inf, math.inf, path, *seat)
+
+
 def _fly(p: PlantParams, direction: int, settings: ControllerSettings, period: float,
          flux: float, ramp: float, soft: float) -> tuple[float, float, list[Row]]:
     """(landing speed, landing time, trajectory) of the profile (flux, ramp, then the
     soft-capture flux ``soft``) on the model (inf, inf if it does not land within
     plan_max_time)."""
-    target = 'lower_pole' if direction > 0 else 'upper_pole'
-    geo = ValveGeometry(p)
     law = _ProfileFlight(p, settings, period, flux, ramp, soft)
-    plant, ctl = model_flight(p, settings, law, period, direction)
-    path: list[Row] = []
-    for k in range(int(round(settings.plan_max_time / period))):
-        y = plant.y
-        path.append((y[0], y[2], y[1], y[3], geo.lift_of(y[1])))
-        hits = [i for i in plant.step(*ctl.step(measure(plant), direction > 0))
-                if i.surface == target]
-        if hits:
-            y = plant.y
-            path.append((direction * geo.half, 0.0, y[1], y[3], geo.lift_of(y[1])))
-            return hits[0].speed, (k + 1) * period, path
-    return math.inf, math.inf, path
+    return _flight(p, direction, settings, period, law)[:3]
+
+
+class _SeatedFlight(FlightLaw):
+    """A closing flown for the seat on the model (how a seated plan is found): zero catch
+    flux until ``ramp_time``, then a ramp at ``slope`` [Wb/s] until the valve seats; from
+    there the armature along the creep reference into its face (``creep_pull``). Records
+    the flux it demands each period (the plan's feed-forward). With ``to_seat`` the
+    flight is ``done`` at the seat (the search's first pass)."""
+
+    name = '_seated'
+
+    def __init__(self, p: PlantParams, s: ControllerSettings, period: float,
+                 ramp_time: float, slope: float, to_seat: bool = False) -> None:
+        super().__init__(p, s, period)
+        self.ramp_time, self.slope, self.to_seat = ramp_time, slope, to_seat
+        self.seated = self.done = False
+        self.fluxes: list[float] = []
+
+    def demand(self, m: Measurement, flight: Flight) -> float:
+        gap = self.model.half + m.x_a  # a closing: the upper face
+        # arrived: on the seat, or stopped (turned back by the seat) within SEAT_BAND of it
+        self.seated = self.seated or m.x_v <= self.model.seat or (
+            m.x_v <= self.model.seat + SEAT_BAND and m.v_v >= 0.0)
+        self.done = self.seated and self.to_seat
+        if self.seated:
+            i = self.current_for(creep_pull(self.p, self.s, m, gap), gap)
+        else:
+            i = self.flux_current(max(flight.tau(m.t) - self.ramp_time, 0.0) * self.slope, gap)
+        self.fluxes.append(self.magnet.flux(i + self.p.magnet.pm_bias_current, gap))
+        return i
+
+    def capture_gap(self) -> float:
+        return 0.0
+
+    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
+        return FlightTimes(0.0, 0.0, 0.0)  # flown on its own clock: nothing to advance
+
+
+def creep_pull(p: PlantParams, s: ControllerSettings, m: Measurement, gap: float) -> float:
+    """Pull [N] of the upper magnet that flies the armature (valve seated) along
+    v = -min(CREEP_SPEED, sqrt(v_land^2 + 2 CREEP_BRAKING gap)) into its face: eq (20)
+    solved for the magnet's force with the model's springs and stem (eqs 15, 21)."""
+    mech, v_land = p.mechanics, max(s.plan_landing_goal, CREEP_LANDING)
+    w = math.sqrt(v_land ** 2 + 2.0 * CREEP_BRAKING * max(gap, 0.0))
+    w, braking = (w, CREEP_BRAKING) if w < CREEP_SPEED else (CREEP_SPEED, 0.0)
+    accel = braking + CREEP_GAIN * (-w - m.v_a)  # downward acceleration sought [m/s^2]
+    comp = m.x_a - m.x_v + p.stem_precompression
+    stem = max(mech.k_m * comp + mech.c_m * (m.v_a - m.v_v), 0.0) if comp > 0.0 else 0.0
+    return mech.preload_force - mech.k_u * m.x_a - stem - mech.m_a * accel
+
+
+@functools.lru_cache(maxsize=32)
+def _seated(p: PlantParams, settings: ControllerSettings, period: float
+            ) -> tuple[float, float, float, float, tuple[Row, ...], tuple[float, ...],
+                       float] | None:
+    """Search a seated closing on the model: the ramps (start every 0.25 ms, each slope of
+    ``RAMP_SLOPES``) flown to the seat, then finer starts (0.05 ms) around the best; the
+    earliest seating at or below ``plan_seating_goal`` (else the softest) first, in that
+    order the first whose armature then lands without turning back. Returns (ramp_time,
+    slope, seating speed, landing speed, trajectory, fluxes, seat gain), or None if none
+    lands; the seat gain [N s/m] is ``seat_gain``'s."""
+    goal = settings.plan_seating_goal
+    settings = replace(settings, plan_max_time=SEATED_WINDOW * settings.plan_max_time)
+
+    def to_seat(ramp: float, slope: float) -> tuple[float, float, float, float]:
+        f = _flight(p, -1, settings, period,
+                    _SeatedFlight(p, settings, period, ramp, slope, True), True)
+        return (f.seat_time if f.seating <= goal else math.inf, f.seating, ramp, slope)
+
+    starts = np.arange(0.0, settings.plan_max_time / SEATED_WINDOW, 2.5e-4)
+    first = sorted(to_seat(r, a) for a in RAMP_SLOPES for r in starts)
+    _, _, r0, _ = first[0]
+    fine = [to_seat(r, a) for a in RAMP_SLOPES
+            for r in np.clip(r0 + np.arange(-5, 6) * 5e-5, 0.0, None)]
+    for _, seating, ramp, slope in sorted(fine + first):
+        if not math.isfinite(seating):
+            break
+        law = _SeatedFlight(p, settings, period, ramp, slope)
+        f = _flight(p, -1, settings, period, law, True)
+        if math.isfinite(f.landing):
+            return (ramp, slope, f.seating, f.landing, tuple(f.path), tuple(law.fluxes),
+                    seat_gain(p, settings, period, ramp, slope, f.path))
+    return None
+
+
+SEAT_PROBE = 5.0  # N: the pull by which seat_gain probes the seated approach
+
+
+def seat_gain(p: PlantParams, settings: ControllerSettings, period: float, ramp: float,
+              slope: float, path: list[Row]) -> float:
+    """How much pull [N] toward the face one m/s less of the armature's approach speed
+    at the plan's seat needs: the seated ramp flown to the seat on the model with
+    SEAT_PROBE N more and less pull on the armature (the learning law's step)."""
+    k = next((k for k, row in enumerate(path) if row[4] <= 0.0), len(path) - 1)
+    x_seat = path[k][0]
+
+    def speed(pull: float) -> float:  # at the first crossing of x_seat (0: none)
+        f = _flight(p, -1, settings, period, _SeatedFlight(p, settings, period, ramp, slope),
+                    True, pull)
+        return next((-row[1] for row in f.path if row[0] <= x_seat), 0.0)
+
+    rise = speed(SEAT_PROBE) - speed(-SEAT_PROBE)
+    return 2.0 * SEAT_PROBE / rise if rise > 0.0 else math.inf
 
 
 @functools.lru_cache(maxsize=32)

@@ -119,6 +119,7 @@ class FlightTimes(NamedTuple):
     motion: float  # the armature starts to move (the release's flux has decayed)
     lead: float  # 50 % lift
     landing: float  # the armature lands on the target face
+    seat: float = math.nan  # a closing: the valve meets its seat (nan: with the landing)
 
 
 def free_flight(act: 'Actuator') -> FlightTimes:
@@ -135,7 +136,8 @@ def timing_problem(s: EngineSettings, act: 'Actuator', rpm: float,
     its model) or, without them, by the actuator's free flight.
 
     The valve leaves its seat ``lead - motion`` before the opening's 50 % point (not before
-    ``earliest_lift_deg``); it is seated ``landing - lead`` after the closing's 50 % point
+    ``earliest_lift_deg``); it is seated ``seat - lead`` (``landing - lead`` where the
+    closing gives no seat time) after the closing's 50 % point
     (by ``latest_seat_deg``); between the opening's landing and the closing's release it
     rests ``min_dwell``.
     """
@@ -149,13 +151,14 @@ def timing_problem(s: EngineSettings, act: 'Actuator', rpm: float,
                 f'{(s.open_deg - rise) % CYCLE_DEG:.0f} deg, before earliest_lift_deg = '
                 f'{s.earliest_lift_deg:.0f} deg (the opening takes {rise:.0f} deg from '
                 f'leaving its seat to 50 % lift)')
-    fall = (closing.landing - closing.lead) * deg
+    seated = closing.landing if math.isnan(closing.seat) else closing.seat
+    fall = (seated - closing.lead) * deg
     after = (s.latest_seat_deg - s.close_deg) % CYCLE_DEG
     if after > 360.0 or after < fall:
         return (f'close_deg: at {rpm:.0f} rpm the valve would be seated at '
                 f'{(s.close_deg + fall) % CYCLE_DEG:.0f} deg, after latest_seat_deg = '
                 f'{s.latest_seat_deg:.0f} deg (the closing takes {fall:.0f} deg from 50 % '
-                f'lift to landing)')
+                f'lift to the seat)')
     span = ((s.close_deg - s.open_deg) % CYCLE_DEG) / deg  # s between 50 % points
     need = (opening.landing - opening.lead) + s.min_dwell + closing.lead
     if span < need:
