@@ -299,6 +299,18 @@ def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
     assert min(r[0] for r in soft_seating) >= 0.85
 
 
+def test_the_seated_family_lands_and_seats_softly_at_once(paper):
+    """The seated closings' family (tools/seating.py): a late catch-flux ramp, then the
+    armature flown into its face, has closings on the nominal model that land at or
+    below 0.1 m/s and seat at or below 0.1 m/s (0.068 / 0.085 m/s), where the plans'
+    profiles cannot."""
+    from emva_ros.core import plan
+    from emva_ros.tools import seating
+    s = plan.plan_settings(ValveController(paper, ControllerSettings(), law='pid').settings)
+    rows = seating.seated(paper, s)
+    assert any(land <= 0.1 and seat <= 0.1 for land, seat, _, _ in rows)
+
+
 def test_a_seated_closing_plan_seats_and_lands_its_model_softly(paper):
     """plan_seating_goal: the closing planned for the seat too (a late catch-flux ramp,
     then the armature flown into its face) seats the model's valve at or below the goal,

@@ -1,4 +1,4 @@
-"""The controllers' robustness benchmark: eight studies on Dask, one report.
+"""The controllers' robustness benchmark: ten studies on Dask, one report.
 
     python -m emva_ros.tools.robustness [--out DIR] [--doc docs/robustness.md]
                                         [--scheduler ADDR] [--workers N]
@@ -9,11 +9,12 @@ actuators alone) and robustness.yaml (each law x 3000/6000 rpm x the nominal act
 drawn from the design's spread, each with a valve force of +-40 N the model lacks and the
 supply at 80 %), stem.yaml (the stem stiffness that sets the seating speed),
 landing_goal.yaml and landing_goal_spread.yaml (how soft a landing the flight plans aim
-for against how long their flights take), all through the sensors, and knowledge.yaml
-(the same laws with the true actuator as their model and/or the true state, for
-comparison); 20 warm-up cycles then 10 scored; resumes what a previous run left; writes
-each study's report and table under --out and the combined page to --doc. About 25
-minutes on a 2-core machine.
+for against how long their flights take), seating.yaml and seating_factors.yaml (closings
+planned for the valve's seat too, plan_seating_goal, on the nominal actuator and off it),
+all through the sensors, and knowledge.yaml (the same laws with the true actuator as their
+model and/or the true state, for comparison); 20 warm-up cycles then 10 scored; resumes
+what a previous run left; writes each study's report and table under --out and the
+combined page to --doc. About 30 minutes on a 2-core machine.
 """
 from __future__ import annotations
 
@@ -30,7 +31,8 @@ from emva_ros.study.runner import Journal, run_study
 from emva_ros.study.spec import load_study
 
 STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'stem.yaml',
-           'landing_goal.yaml', 'landing_goal_spread.yaml', 'knowledge.yaml')
+           'landing_goal.yaml', 'landing_goal_spread.yaml', 'seating.yaml',
+           'seating_factors.yaml', 'knowledge.yaml')
 PAPER_GOAL = 0.23  # m/s, the seed paper's soft-landing goal
 
 

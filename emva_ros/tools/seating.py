@@ -10,13 +10,18 @@ soft-capture flux; this searches that family
 (and a three-stage one: a second flux level in between) on the model, flown from the open
 face with the plan's sequencer, and prints the Pareto front of (armature landing speed,
 valve seating speed): the softest seating reachable for each landing speed. Issue 13
-measured with it why the valve seats at about 1.7 m/s whenever the armature lands softly.
+measured with it why the valve seats at about 1.7 m/s whenever the armature lands softly:
+after the seat the constant capture flux accelerates the armature over its last 0.9 mm.
+The seated closings' family (``plan_seating_goal``, core/plan.py: a late catch-flux ramp,
+then the armature flown into its face on a speed reference) is searched too: it lands and
+seats softly at once, at a stall edge.
 """
 from __future__ import annotations
 
 import argparse
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -92,9 +97,26 @@ def three_stage(p, s) -> list[tuple]:
     return rows
 
 
+def seated(p, s) -> list[tuple]:
+    """The seated closings' family: zero catch flux until a ramp start, a ramp of each of
+    plan.RAMP_SLOPES until the seat, then the creep into the face (as plan._seated flies
+    them: a flight that turns back first is not landed)."""
+    rows = []
+    window = s.plan_max_time
+    long = replace(s, plan_max_time=plan.SEATED_WINDOW * window)
+    for slope, r in itertools.product(plan.RAMP_SLOPES, np.arange(0.0, window, 2.5e-4)):
+        f = plan._flight(p, CLOSING, long, PERIOD,
+                         plan._SeatedFlight(p, long, PERIOD, r, slope), True)
+        if math.isfinite(f.landing) and math.isfinite(f.seating):
+            rows.append((f.landing, f.seating, f.time,
+                         f'ramp from {r * 1e3:.2f} ms at {slope:.0f} Wb/s'))
+    return rows
+
+
 def search(p, s) -> dict[str, list[tuple]]:
     """Every landed closing of each profile family."""
-    return {'two-stage (the plans)': two_stage(p, s), 'three-stage': three_stage(p, s)}
+    return {'two-stage (the plans)': two_stage(p, s), 'three-stage': three_stage(p, s),
+            'seated (plan_seating_goal)': seated(p, s)}
 
 
 def main(argv: list[str] | None = None) -> int:
