@@ -302,13 +302,14 @@ def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
 def test_the_seated_family_lands_and_seats_softly_at_once(paper):
     """The seated closings' family (tools/seating.py): a late catch-flux ramp, then the
     armature flown into its face, has closings on the nominal model that land at or
-    below 0.1 m/s and seat at or below 0.1 m/s (0.068 / 0.085 m/s), where the plans'
-    profiles cannot."""
+    below 0.2 m/s and seat at or below 0.1 m/s (0.16 / 0.085 m/s: the creep ends at
+    plan.CREEP_LANDING, 0.15 m/s), where among the plans' profiles every landing at or
+    below 0.25 m/s seats at 1.5 m/s or more."""
     from emva_ros.core import plan
     from emva_ros.tools import seating
     s = plan.plan_settings(ValveController(paper, ControllerSettings(), law='pid').settings)
     rows = seating.seated(paper, s)
-    assert any(land <= 0.1 and seat <= 0.1 for land, seat, _, _ in rows)
+    assert any(land <= 0.2 and seat <= 0.1 for land, seat, _, _ in rows)
 
 
 def test_a_seated_closing_plan_seats_and_lands_its_model_softly(paper):
@@ -324,7 +325,7 @@ def test_a_seated_closing_plan_seats_and_lands_its_model_softly(paper):
     assert base.fluxes is None and base.seating_speed is None
     assert plan.fluxes is not None and len(plan.fluxes) == len(plan.table) - 1  # + landing
     assert plan.seating_speed <= 0.2
-    assert plan.landing_speed <= 0.15
+    assert plan.landing_speed <= 0.2
     assert plan.seat_time < plan.duration <= SEATED_WINDOW * seated.settings.plan_max_time
     assert base.seat_time < plan.seat_time <= base.duration
     assert seated.law.timeout(-1) == SEATED_WINDOW * seated.law.timeout(+1)

@@ -53,13 +53,14 @@ MOTION = 2e-4  # m: an armature this far from its starting face is moving (re-ti
 Row = tuple[float, float, float, float, float]  # x_a, v_a, x_v, v_v, lift fraction
 # A seated closing after its seat: the armature's speed reference into its face is
 # min(CREEP_SPEED, sqrt(v_land^2 + 2 CREEP_BRAKING gap)), tracked on the model with a speed
-# loop of CREEP_GAIN [1/s]. v_land is plan_landing_goal, at least CREEP_LANDING (a zero
-# final speed would stall the armature short of its face). On the paper's actuator the
+# loop of CREEP_GAIN [1/s]. v_land is plan_landing_goal, at least CREEP_LANDING: a slower
+# final approach stalls the armature short of its face through the sensors (nominal
+# actuator, 3000 rpm, 10 scored cycles: with 0.05 m/s LQR failed 2 catches of 20 and PID
+# 1 of 20 at 1500 rpm with 0.1; none of 20 for either with 0.15). On the paper's actuator the
 # armature lands 3-3.5 ms after the seat (the catch flux rising toward saturation sets the
-# pace), at 0.06-0.07 m/s whatever the seating: so a seated closing may take SEATED_WINDOW
-# times the flight window (the valve's timing ends at the seat; the armature then has
-# the valve's closed time to land).
-CREEP_SPEED, CREEP_BRAKING, CREEP_GAIN, CREEP_LANDING = 1.0, 400.0, 6000.0, 0.02
+# pace): so a seated closing may take SEATED_WINDOW times the flight window (the valve's
+# timing ends at the seat; the armature then has the valve's closed time to land).
+CREEP_SPEED, CREEP_BRAKING, CREEP_GAIN, CREEP_LANDING = 1.0, 400.0, 6000.0, 0.15
 SEATED_WINDOW = 1.5
 SEAT_BAND = 5e-6  # m: a model valve stopped this close to its seat has arrived (a bounce)
 RAMP_SLOPES = (8.0, 12.0, 16.0, 22.0)  # Wb/s: the seated closings' catch-flux ramps (the
