@@ -27,7 +27,7 @@ import numpy as np
 
 from emva_ros.core import plan
 from emva_ros.core.controller import ValveController
-from emva_ros.core.flight import ControllerSettings, measure
+from emva_ros.core.flight import ControllerSettings
 from emva_ros.core.params import load_plant_params
 
 PERIOD = 1e-4  # s
@@ -50,16 +50,11 @@ class StagedFlight(plan._ProfileFlight):
 
 
 def fly(p, s, law, limit: float = 0.016) -> tuple[float, float | None, float]:
-    """(landing speed [m/s], seating speed [m/s] or None, landing time [s]) of a closing."""
-    model, ctl = plan.model_flight(p, s, law, PERIOD, CLOSING)
-    seat = None
-    for k in range(int(limit / PERIOD)):
-        for imp in model.step(*ctl.step(measure(model), False)):
-            if imp.surface == 'seat' and seat is None:
-                seat = imp.speed
-            if imp.surface == 'upper_pole':
-                return imp.speed, seat, (k + 1) * PERIOD
-    return math.inf, seat, math.inf
+    """(landing speed [m/s], seating speed [m/s] or None, landing time [s]) of a closing
+    on the model within ``limit`` [s] (inf: none; a flight that turns back first, a
+    failed catch as the events count it, does not land)."""
+    f = plan._flight(p, CLOSING, replace(s, plan_max_time=limit), PERIOD, law, True)
+    return f.landing, (f.seating if math.isfinite(f.seating) else None), f.time
 
 
 def front(rows: list[tuple]) -> list[tuple]:
@@ -103,13 +98,11 @@ def seated(p, s) -> list[tuple]:
     them: a flight that turns back first is not landed)."""
     rows = []
     window = s.plan_max_time
-    long = replace(s, plan_max_time=plan.SEATED_WINDOW * window)
     for slope, r in itertools.product(plan.RAMP_SLOPES, np.arange(0.0, window, 2.5e-4)):
-        f = plan._flight(p, CLOSING, long, PERIOD,
-                         plan._SeatedFlight(p, long, PERIOD, r, slope), True)
-        if math.isfinite(f.landing) and math.isfinite(f.seating):
-            rows.append((f.landing, f.seating, f.time,
-                         f'ramp from {r * 1e3:.2f} ms at {slope:.0f} Wb/s'))
+        land, seat, t = fly(p, s, plan._SeatedFlight(p, s, PERIOD, r, slope),
+                            plan.SEATED_WINDOW * window)
+        if math.isfinite(land) and seat is not None:
+            rows.append((land, seat, t, f'ramp from {r * 1e3:.2f} ms at {slope:.0f} Wb/s'))
     return rows
 
 
