@@ -362,7 +362,11 @@ class LearningLaw(LqrLaw):
       before the seat, from where the armature's estimate passed the plan's seat: later
       than SEAT_LATE behind the plan or not at all (it stalled short) adds
       ``learning.seat_step``; else the approach speed's excess over the plan's there
-      takes ``learning.gain`` x the plan's ``seat_gain`` [N s/m] off.
+      takes ``learning.gain`` x the plan's ``seat_gain`` [N s/m] off. A seated closing's
+      slowdown only gives speed back (it stays <= 0): the approach to the face after
+      the seat is designed, and slowed further it stalled short of the face (studies
+      seating and seating_factors: 8 failed catches of 126 against 2, and 94 of 378
+      against 86).
 
     An update that is not finite or leaves its bounds falls back to the last good state
     (counted in ``resets``)."""
@@ -414,6 +418,8 @@ class LearningLaw(LqrLaw):
             self.slowdown[d] -= s.learning_step
         elif flight.landing is not None:
             self.slowdown[d] += s.learning_gain * (flight.landing - s.learning_target)
+        if plan.fluxes is not None:  # a seated closing's approach to its face: no slower
+            self.slowdown[d] = min(self.slowdown[d], 0.0)
         if plan.fluxes is not None and not stalled and flight.seat_speed is not None:
             self.pull[d] -= s.learning_gain * plan.seat_gain * (flight.seat_speed
                                                                 - plan.seat_speed)
