@@ -84,6 +84,7 @@ class FlightPlan:
         else:
             (self.ramp_time, self.slope, self.seating_speed, self.landing_speed,
              self.table, self.fluxes, self.seat_gain) = seated
+            self.flux, self.soft_flux = 0.0, max(self.fluxes)  # (before the ramp; peak)
         self.duration = len(self.table) * period
         # the model's valve on its seat (a closing; the landing if it never seats first)
         k_seat = next((k for k, row in enumerate(self.table)
@@ -225,7 +226,7 @@ def _flight(p: PlantParams, direction: int, settings: ControllerSettings, period
                          if i.surface == 'seat' and seat[1] == math.inf), seat)
             gap = geo.half - direction * plant.y[0]
             least = min(least, gap)
-            if gap > least + TURN_BACK or getattr(law, 'done', False):
+            if gap > least + TURN_BACK or (isinstance(law, _SeatedFlight) and law.done):
                 return Flown(math.inf, math.inf, path, *seat)
         hits = [i for i in impacts if i.surface == target]
         if hits:
