@@ -420,7 +420,8 @@ class LearningLaw(LqrLaw):
             self.slowdown[d] += s.learning_gain * (flight.landing - s.learning_target)
         if plan.fluxes is not None:  # a seated closing's approach to its face: no slower
             self.slowdown[d] = min(self.slowdown[d], 0.0)
-        if plan.fluxes is not None and not stalled and flight.seat_speed is not None:
+        if (plan.fluxes is not None and not stalled and flight.seat_speed is not None
+                and math.isfinite(plan.seat_gain)):
             self.pull[d] -= s.learning_gain * plan.seat_gain * (flight.seat_speed
                                                                 - plan.seat_speed)
         if flight.on_time and flight.t50 is not None and flight.t_event is not None:
