@@ -221,6 +221,27 @@ def test_the_timing_check_uses_the_laws_own_flights(paper):
     assert plan.landing - plan.lead > free.landing - free.lead  # the soft approach is slow
 
 
+def test_the_timing_check_seats_a_closing_when_its_valve_seats(paper):
+    """'Seated by latest_seat_deg' is checked at the model's valve seat, which on Table 2's
+    stem comes 1.4 ms before the armature lands (the free flight, with no seat time, is
+    checked at its landing). A latest_seat_deg just after the closing's seat but before
+    its landing therefore passes, and one just before the seat does not."""
+    from dataclasses import replace
+    from emva_ros.core.actuator import describe
+    from emva_ros.core.reference import EngineSettings, for_actuator, timing_problem
+    ctl = ValveController(paper, law='pid')
+    opening, closing = ctl.law.times(1), ctl.law.times(-1)
+    assert closing.lead < closing.seat < closing.landing - 1e-3
+    engine = for_actuator(EngineSettings(), describe(paper))
+    rpm = 3000.0
+    deg = 6.0 * rpm
+    seat_deg = engine.close_deg + (closing.seat - closing.lead) * deg
+    for margin, fits in ((+1.0, True), (-1.0, False)):
+        e = replace(engine, latest_seat_deg=seat_deg + margin)
+        why = timing_problem(e, describe(paper), rpm, opening=opening, closing=closing)
+        assert (why is None) == fits, why
+
+
 def test_a_higher_landing_goal_plans_shorter_flights_that_fit_more_speeds(paper):
     """plan_landing_goal trades softness for time: at the default (out of reach on this
     actuator) the opening plan is the softest found; at the paper's 0.23 m/s it lands
