@@ -127,7 +127,7 @@ class PlanLaw(FlightLaw):
                            plan.seat_time if direction < 0 else math.nan)
 
     def timeout(self, direction: int) -> float:
-        seated = self.plan(direction).fluxes is not None  # its armature lands after the seat
+        seated = self.plan(direction).seated  # its armature lands after the seat
         return self.s.catch_timeout * (SEATED_WINDOW if seated else 1.0)
 
     def quick_for(self, open_deg: float, close_deg: float, rpm: float) -> bool:
@@ -165,7 +165,7 @@ class PlanLaw(FlightLaw):
         row = plan.row(tau)
         if flight.t50 is None and d * (m.x_a - self.x50) >= 0.0:
             flight.t50 = m.t
-        if (plan.fluxes is not None and flight.seat_tau is None
+        if (plan.seated and flight.seat_tau is None
                 and d * (m.x_a - plan.seat_x) >= 0.0):  # passing the plan's seat
             flight.seat_tau, flight.seat_speed = flight.tau(m.t), d * m.v_a
         flight.landing = d * m.v_a
@@ -220,7 +220,7 @@ class FeedbackLaw(PlanLaw):
 
     def correction(self, m: Measurement, row: Row, flight: Flight, tau: float) -> float:
         d = flight.direction
-        if self.plan(d).fluxes is not None and m.x_v > self.model.seat + SEAT_BAND:
+        if self.plan(d).seated and m.x_v > self.model.seat + SEAT_BAND:
             # a seated closing flies its plan alone until the estimated valve seats (plus
             # what a law learned, seat_pull): the plan reaches the seat at the edge of a
             # stall (on the paper's actuator 5 N less pull, or a ramp 0.05 ms later,
@@ -410,7 +410,7 @@ class LearningLaw(LqrLaw):
         """Learn from the flight that ended; a learned quantity that leaves its bounds (or
         is not finite) falls back to its last good value."""
         d, s, plan = flight.direction, self.s, self.plan(flight.direction)
-        stalled = plan.fluxes is not None and (
+        stalled = plan.seated and (
             flight.seat_tau is None or flight.seat_tau > plan.seat_time + self.SEAT_LATE)
         if stalled:  # a seated closing short of (or late at) the seat: more pull there
             self.pull[d] += s.learning_seat_step
@@ -418,9 +418,9 @@ class LearningLaw(LqrLaw):
             self.slowdown[d] -= s.learning_step
         elif flight.landing is not None:
             self.slowdown[d] += s.learning_gain * (flight.landing - s.learning_target)
-        if plan.fluxes is not None:  # a seated closing's approach to its face: no slower
+        if plan.seated:  # a seated closing's approach to its face: no slower
             self.slowdown[d] = min(self.slowdown[d], 0.0)
-        if (plan.fluxes is not None and not stalled and flight.seat_speed is not None
+        if (plan.seated and not stalled and flight.seat_speed is not None
                 and math.isfinite(plan.seat_gain)):
             self.pull[d] -= s.learning_gain * plan.seat_gain * (flight.seat_speed
                                                                 - plan.seat_speed)

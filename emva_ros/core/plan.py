@@ -34,7 +34,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import replace
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, Sequence
 
 import numpy as np
 
@@ -62,7 +62,7 @@ Row = tuple[float, float, float, float, float]  # x_a, v_a, x_v, v_v, lift fract
 # timing ends at the seat; the armature then has the valve's closed time to land).
 CREEP_SPEED, CREEP_BRAKING, CREEP_GAIN, CREEP_LANDING = 1.0, 400.0, 6000.0, 0.15
 SEATED_WINDOW = 1.5
-SEAT_BAND = 5e-6  # m: a model valve stopped this close to its seat has arrived (a bounce)
+ARRIVAL_BAND = 5e-6  # m: a model valve stopped this close to its seat has arrived (a bounce)
 RAMP_SLOPES = (8.0, 12.0, 16.0, 22.0)  # Wb/s: the seated closings' catch-flux ramps (the
 #                                        supply's 24 V slews at most 24 Wb/s at zero current)
 
@@ -87,8 +87,7 @@ class FlightPlan:
             self.flux, self.soft_flux = 0.0, max(self.fluxes)  # (before the ramp; peak)
         self.duration = len(self.table) * period
         # the model's valve on its seat (a closing; the landing if it never seats first)
-        k_seat = next((k for k, row in enumerate(self.table)
-                       if direction < 0 and row[4] <= 0.0), len(self.table) - 1)
+        k_seat = seat_row(self.table) if direction < 0 else len(self.table) - 1
         self.seat_time = period * k_seat
         # the armature there: position [m] and approach speed [m/s] (the learning law's
         # measure of a seated closing's approach)
@@ -105,6 +104,11 @@ class FlightPlan:
         self.motion_time = period * next(
             (k for k, row in enumerate(self.table)
              if direction * (row[0] - start) >= MOTION), len(self.table) - 1)
+
+    @property
+    def seated(self) -> bool:
+        """A closing planned for the valve's seat too (``plan_seating_goal``)."""
+        return self.fluxes is not None
 
     def flux_at(self, tau: float) -> float:
         """Planned catch-coil flux [Wb] ``tau`` seconds into the plan."""
@@ -134,6 +138,11 @@ class FlightPlan:
         return row[0], row[1]
 
 
+def seat_row(path: Sequence[Row]) -> int:
+    """Index of the first row whose valve is on its seat (lift <= 0), else the last."""
+    return next((k for k, row in enumerate(path) if row[4] <= 0.0), len(path) - 1)
+
+
 def profile_flux(tau: float, flux: float, ramp_time: float, soft_flux: float) -> float:
     """The plan's catch-coil flux reference [Wb] ``tau`` s after the command (the flux
     loop then slews to it as fast as the supply allows)."""
@@ -159,7 +168,17 @@ def plan_settings(s: ControllerSettings) -> ControllerSettings:
                               catch_timeout=s.catch_timeout)
 
 
-class _ProfileFlight(FlightLaw):
+class _ModelFlight(FlightLaw):
+    """A law flown on the model to find a plan: on its own clock, held from contact on."""
+
+    def capture_gap(self) -> float:
+        return 0.0  # hold from contact on
+
+    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
+        return FlightTimes(0.0, 0.0, 0.0)  # flown on its own clock: nothing to advance
+
+
+class _ProfileFlight(_ModelFlight):
     """A catching coil following a fixed flux profile (how a plan is flown on the model)."""
 
     name = '_profile'
@@ -172,12 +191,6 @@ class _ProfileFlight(FlightLaw):
     def demand(self, m: Measurement, flight: Flight) -> float:
         lam = profile_flux(flight.tau(m.t), self.flux, self.ramp_time, self.soft_flux)
         return self.flux_current(lam, self.model.half - flight.direction * m.x_a)
-
-    def capture_gap(self) -> float:
-        return 0.0  # hold from contact on
-
-    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
-        return FlightTimes(0.0, 0.0, 0.0)  # flown on its own clock: nothing to advance
 
 
 def model_flight(p: PlantParams, s: ControllerSettings, law: FlightLaw, period: float,
@@ -245,7 +258,7 @@ def _fly(p: PlantParams, direction: int, settings: ControllerSettings, period: f
     return _flight(p, direction, settings, period, law)[:3]
 
 
-class _SeatedFlight(FlightLaw):
+class _SeatedFlight(_ModelFlight):
     """A closing flown for the seat on the model (how a seated plan is found): zero catch
     flux until ``ramp_time``, then a ramp at ``slope`` [Wb/s] until the valve seats; from
     there the armature along the creep reference into its face (``creep_pull``). Records
@@ -263,9 +276,9 @@ class _SeatedFlight(FlightLaw):
 
     def demand(self, m: Measurement, flight: Flight) -> float:
         gap = self.model.half + m.x_a  # a closing: the upper face
-        # arrived: on the seat, or stopped (turned back by the seat) within SEAT_BAND of it
+        # arrived: on the seat, or stopped (turned back by the seat) within ARRIVAL_BAND
         self.seated = self.seated or m.x_v <= self.model.seat or (
-            m.x_v <= self.model.seat + SEAT_BAND and m.v_v >= 0.0)
+            m.x_v <= self.model.seat + ARRIVAL_BAND and m.v_v >= 0.0)
         self.done = self.seated and self.to_seat
         if self.seated:
             i = self.current_for(creep_pull(self.p, self.s, m, gap), gap)
@@ -273,12 +286,6 @@ class _SeatedFlight(FlightLaw):
             i = self.flux_current(max(flight.tau(m.t) - self.ramp_time, 0.0) * self.slope, gap)
         self.fluxes.append(self.magnet.flux(i + self.p.magnet.pm_bias_current, gap))
         return i
-
-    def capture_gap(self) -> float:
-        return 0.0
-
-    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
-        return FlightTimes(0.0, 0.0, 0.0)  # flown on its own clock: nothing to advance
 
 
 def creep_pull(p: PlantParams, s: ControllerSettings, m: Measurement, gap: float) -> float:
@@ -336,8 +343,7 @@ def seat_gain(p: PlantParams, settings: ControllerSettings, period: float, ramp:
     """How much pull [N] toward the face one m/s less of the armature's approach speed
     at the plan's seat needs: the seated ramp flown to the seat on the model with
     SEAT_PROBE N more and less pull on the armature (the learning law's step)."""
-    k = next((k for k, row in enumerate(path) if row[4] <= 0.0), len(path) - 1)
-    x_seat = path[k][0]
+    x_seat = path[seat_row(path)][0]
 
     def speed(pull: float) -> float:  # at the first crossing of x_seat (0: none)
         f = _flight(p, -1, settings, period, _SeatedFlight(p, settings, period, ramp, slope),
