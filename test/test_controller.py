@@ -242,6 +242,21 @@ def test_the_timing_check_seats_a_closing_when_its_valve_seats(paper):
         assert (why is None) == fits, why
 
 
+@pytest.mark.parametrize('rpm', [600.0, 3000.0])
+def test_the_lift_crosses_half_within_half_a_period_of_its_angle(paper, rpm):
+    """With its exact model and true state the release is timed on the control period's
+    grid, so the 50 % crossing comes within half a period of crank angle (0.18 deg at
+    600 rpm, 0.9 at 3000) of the requested angle, early or late. The detector scores the
+    lift at the crank angle of the same instant: paired with the reference of the
+    period's start it read every event one period (0.36 / 1.8 deg) early."""
+    sim = bench(paper, 'pid', EngineSettings(rpm=rpm), sensing='oracle')
+    events = sim.run(cycles_duration(4, rpm)).events[2:]
+    assert len(events) >= 5 and not any(e.missed for e in events)
+    half_period_deg = 0.5 * 6.0 * rpm * sim.plant.period
+    for e in events:
+        assert abs(e.timing_error_deg) < half_period_deg, (e.kind, e.timing_error_deg)
+
+
 def test_a_higher_landing_goal_plans_shorter_flights_that_fit_more_speeds(paper):
     """plan_landing_goal trades softness for time: at the default (out of reach on this
     actuator) the opening plan is the softest found; at the paper's 0.23 m/s it lands

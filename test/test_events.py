@@ -12,8 +12,9 @@ STROKE = 8.7e-3
 
 def sample(t, lift, is_open, energy=0.0, gap_lower=1e-3, gap_upper=1e-3, work=0.0,
            open_deg=10.0):
-    return Sample(t, (t * 18000.0) % 720.0, 3000.0, 0, is_open, lift, lift, gap_upper,
-                  gap_lower, 0.0, 10.0, energy, 0.0, work, open_deg, 230.0)
+    deg = (t * 18000.0) % 720.0
+    return Sample(t, deg, 3000.0, 0, is_open, lift, lift, gap_upper,
+                  gap_lower, 0.0, 10.0, energy, 0.0, work, open_deg, 230.0, t, deg)
 
 
 def cosine_opening(det, impact=None, t0=1e-3, gap=None):

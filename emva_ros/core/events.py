@@ -49,7 +49,10 @@ LEVELS = ((0.01, 'motion_start'), (0.05, 't5'), (0.5, 't50'), (0.95, 't95'))
 
 
 class Sample(NamedTuple):
-    """What the detector reads each control period (a NamedTuple: built every period)."""
+    """What the detector reads each control period (a NamedTuple: built every period):
+    the plant at ``t``, the end of the period, and the crank angle at that instant; the
+    open command in force over the period, read at its start (``command_t``,
+    ``command_deg``)."""
 
     t: float
     crank_deg: float
@@ -67,6 +70,8 @@ class Sample(NamedTuple):
     magnet_work: float     # cumulative work of the magnets' pull on the armature [J]
     open_deg: float        # requested crank angle of the opening's 50 % lift
     close_deg: float       # requested crank angle of the closing's 50 % lift
+    command_t: float       # when the command was read (the period's start) [s]
+    command_deg: float     # the crank angle then
 
 
 @dataclass
@@ -149,7 +154,7 @@ class EventDetector:
         if self.open_cmd is not None and s.valve_open != self.open_cmd and cur is not None \
                 and cur.command_time is None and cur.kind == ('opening' if s.valve_open
                                                              else 'closing'):
-            cur.command_time, cur.command_crank_deg = s.t, s.crank_deg
+            cur.command_time, cur.command_crank_deg = s.command_t, s.command_deg
         self.open_cmd = s.valve_open
         if cur is not None:
             self._track(cur, s, impacts)

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 from emva_ros.core.events import EventDetector, Sample, ValveEvent
 from emva_ros.core.plant import WL, WM, WU, Impact, Plant, Signals
-from emva_ros.core.reference import ReferenceSample
+from emva_ros.core.reference import CYCLE_DEG, ReferenceSample
 from emva_ros.core.sensors import Reading, SensorModel, SensorSettings
 from emva_ros.core.settings import setting, validate
 
@@ -91,8 +91,12 @@ class Rig:
 
 
 def sample(plant: Plant, s: Signals, ref: ReferenceSample) -> Sample:
-    """The event detector's sample from plant signals ``s`` and the reference."""
+    """The event detector's sample from plant signals ``s`` and the reference ``ref`` read
+    at the period's start: its crank angle carried on at its speed to the plant's time
+    (the end of the period), so that a lift and its crank angle are of one instant."""
     y = plant.y
-    return Sample(plant.t, ref.crank_deg, ref.rpm, ref.cycle, ref.valve_open, s.lift,
+    crank = (ref.crank_deg + 6.0 * ref.rpm * (plant.t - ref.t)) % CYCLE_DEG
+    return Sample(plant.t, crank, ref.rpm, ref.cycle, ref.valve_open, s.lift,
                   ref.lift, s.gap_upper, s.gap_lower, s.current_upper, s.current_lower,
-                  sum(plant.energy), y[WU] + y[WL], y[WM], ref.open_deg, ref.close_deg)
+                  sum(plant.energy), y[WU] + y[WL], y[WM], ref.open_deg, ref.close_deg,
+                  ref.t, ref.crank_deg)
