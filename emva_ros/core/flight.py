@@ -152,7 +152,10 @@ class ControllerSettings:
     learning_gain: float = setting(0.3, '1', 0.0, 1.0, name='learning.gain',
                                    doc='learning: fraction of the last landing speed\'s '
                                    'excess over learning.target taken off the approach')
-    learning_target: float = setting(0.15, 'm/s', 0.0, 1.0, name='learning.target',
+    # the paper's goal; sought at 0.15 m/s the learned approach sat at the stall edge: on
+    # 40 drawn actuators through the sensors 36 failed catches of 800 against 8, and a
+    # landing p95 of 0.40 against 0.36 m/s (the flights after a stall come in hard)
+    learning_target: float = setting(0.23, 'm/s', 0.0, 1.0, name='learning.target',
                                      doc='learning: the estimated landing speed sought')
     learning_step: float = setting(0.15, 'm/s', 0.0, 1.0, name='learning.step',
                                    doc='learning: approach speed given back after a flight '
