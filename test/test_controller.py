@@ -437,9 +437,11 @@ def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
     """At 4500 rpm with the soft plans alone (plan_quick_goal 0) the closing is
     released as soon as the opening lands, while the holding coil still carries the catch
     flux (below the settled hold flux): its armature starts sooner than from a settled
-    hold. The sequencer predicts that shift from the estimated flux (eq 6 at -supply),
-    zero at a settled hold: the closings' median timing error through the sensors is
-    smaller than with the settled-hold lead alone (about 10 deg early without, 6 with)."""
+    hold. The sequencer predicts that shift from the holding coil's flux (eq 6 at
+    -supply), zero at a settled hold. On the true state the closings' median timing error
+    falls from about 7 deg early (the settled-hold lead alone) to about 2; through the
+    sensors only to about 6: the estimated flux at a fresh landing is a few mWb off, so
+    the shift (at about 0.036 ms per mWb) is often lost in its deadband."""
     import emva_ros.core.controller as controller
     ctl = ValveController(paper, law='pid')
     lam_hold = ctl.magnet.flux(ctl.settings.hold_current, 0.0)
@@ -449,9 +451,9 @@ def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
     shift = ctl.release_shift(-1)
     assert -ctl.law.times(-1).motion <= shift < -5.0 * ctl.period
 
-    def closings(deadband):
+    def closings(deadband, sensing='sensors'):
         monkeypatch.setattr(controller, 'SHIFT_DEADBAND', deadband)
-        events = bench(paper, 'pid', EngineSettings(rpm=4500.0),
+        events = bench(paper, 'pid', EngineSettings(rpm=4500.0), sensing=sensing,
                        settings=ControllerSettings(plan_quick_goal=0.0)).run(
             cycles_duration(12, 4500.0)).events[8:]
         return [e for e in events if e.kind == 'closing']
@@ -460,5 +462,6 @@ def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
         assert len(errors) >= 4
         return errors[len(errors) // 2]
     deadband = controller.SHIFT_DEADBAND
-    settled_only = median_error(closings(float('inf')))
-    assert median_error(closings(deadband)) < 0.8 * settled_only
+    true_settled = median_error(closings(float('inf'), 'oracle'))
+    assert median_error(closings(deadband, 'oracle')) < 0.5 * true_settled
+    assert median_error(closings(deadband)) < median_error(closings(float('inf')))

@@ -39,7 +39,8 @@ from emva_ros.core import linear
 from emva_ros.core.flight import (PAPER_LQR_GAIN, ControllerSettings, Flight,
                                   FlightLaw, Measurement, ValveGeometry, measure)
 from emva_ros.core.params import PlantParams
-from emva_ros.core.plan import MOTION, SEATED_WINDOW, FlightPlan, Row, model_flight
+from emva_ros.core.plan import (MOTION, SEATED_WINDOW, FlightPlan, Row, crossing_time,
+                                 model_flight)
 from emva_ros.core.reference import CYCLE_DEG, EngineSettings, FlightTimes
 
 
@@ -57,14 +58,17 @@ def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
     geo = ValveGeometry(p)
     target = 'lower_pole' if direction > 0 else 'upper_pole'
     x0, motion, t50 = plant.y[0], None, None
+    before = 0.0  # how far the lift has come, the period before
     for k in range(int(round(s.catch_timeout / period))):
         impacts = plant.step(*ctl.step(measure(plant), direction > 0))
         t = (k + 1) * period
         if motion is None and direction * (plant.y[0] - x0) >= MOTION:
             motion = t
         lift = geo.lift_of(plant.y[1])
-        if t50 is None and (lift if direction > 0 else 1.0 - lift) >= 0.5:
-            t50 = t
+        come = lift if direction > 0 else 1.0 - lift
+        if t50 is None and come >= 0.5:  # between the samples, as the events score it
+            t50 = t - period + crossing_time((before, come), 0.5, period)
+        before = come
         if any(i.surface == target for i in impacts):
             return FlightTimes(motion or t, t50 or t, t)
     end = s.catch_timeout

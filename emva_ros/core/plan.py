@@ -94,8 +94,9 @@ class FlightPlan:
         self.seat_x, self.seat_speed = self.table[k_seat][0], direction * self.table[k_seat][1]
         lift = [row[4] for row in self.table]
         fractions = lift if direction > 0 else [1.0 - x for x in lift]
-        k50 = next((k for k, f in enumerate(fractions) if f >= 0.5), len(fractions) - 1)
-        self.lead = k50 * period  # release command to 50 % lift on the model [s]
+        # release command to 50 % lift on the model [s], between the periods' samples as
+        # the events score it (the first sample past 50 % is up to a period late)
+        self.lead = crossing_time(fractions, 0.5, period)
         # how far toward the target the plan has come by each step (never back)
         self._reach = np.maximum.accumulate([direction * row[0] for row in self.table])
         self._reach = self._reach + np.arange(len(self._reach)) * 1e-12  # strictly rising
@@ -141,6 +142,16 @@ class FlightPlan:
 def seat_row(path: Sequence[Row]) -> int:
     """Index of the first row whose valve is on its seat (lift <= 0), else the last."""
     return next((k for k, row in enumerate(path) if row[4] <= 0.0), len(path) - 1)
+
+
+def crossing_time(fractions: Sequence[float], level: float, period: float) -> float:
+    """When [s] samples ``fractions`` (one per ``period`` from 0) first reach ``level``,
+    linear between the samples around it (the last sample's time if they never do)."""
+    k = next((k for k, f in enumerate(fractions) if f >= level), len(fractions) - 1)
+    if k == 0 or fractions[k] < level or fractions[k] <= fractions[k - 1]:
+        return k * period
+    f0, f1 = fractions[k - 1], fractions[k]
+    return (k - 1 + (level - f0) / (f1 - f0)) * period
 
 
 def profile_flux(tau: float, flux: float, ramp_time: float, soft_flux: float) -> float:
