@@ -383,6 +383,30 @@ def test_pid_seats_the_valve_softly_through_the_sensors_with_a_seated_plan(paper
     assert max(e.landing_velocity for e in events[2:]) < 0.5
 
 
+def test_without_lash_a_hard_seat_knocks_the_armature_back_a_soft_one_does_not(paper):
+    """With no lash (the paper has none; the plant file's 0.1 mm is an engineering
+    choice) the default closing seats the valve at about 1.65 m/s; the valve rebounds
+    about 0.26 mm off its seat and its stem, with no lash to take it up, strikes the
+    armature 0.03 mm from its face and throws it back (a failed catch through the
+    sensors). The seated closings bring the valve in slowly: no rebound to speak of, and
+    every closing caught."""
+    p = paper.replace(mechanics={'lash': 0.0})
+
+    def run(settings):
+        sim = bench(p, 'pid', settings=settings)
+        trace = sim.run(cycles_duration(6, 3000.0))
+        return trace, [e for e in trace.events[2:] if e.kind == 'closing']
+    trace, closings = run(ControllerSettings())
+    failed = [e for e in closings if e.missed]
+    assert failed and min(e.seating_velocity for e in closings) > 1.5
+    e = failed[0]
+    assert any(i.surface == 'stem' and e.seating_time < i.time < e.arrival_time
+               for i in trace.impacts)  # the rebounding valve strikes the armature
+    _, closings = run(ControllerSettings(plan_seating_goal=0.2))
+    assert len(closings) >= 4 and not [e.failure for e in closings if e.missed]
+    assert max(e.seating_velocity for e in closings) < 0.3
+
+
 def test_learning_finds_the_pull_a_seated_closing_lacks(paper):
     """A +40 N valve force the model lacks stops a seated closing short of its seat (the
     plan reaches it at the edge of a stall). PID flies the plan alone until the seat, so
