@@ -335,11 +335,16 @@ def realistic_section(p, seeds: int) -> list[str]:
     lines += ['', 'Verdict: with the true state and the exact model the flight laws land '
               'softly (the section above); through the sensors, on other actuators of the '
               'same design, under a force or a supply sag they do not know, they land '
-              'harder, and some catches fail. The valve seats at about 1.7 m/s on every '
-              'closing: Table 2\'s soft stem (250 kN/m, compressed 1.6 mm by the preload) '
-              'puts the seat contact 0.9 mm before the armature reaches its face, at the '
-              'flight\'s speed (config/studies/stem.yaml: 0.4 m/s with a 2.5 MN/m stem). '
-              'This is the bench as a test stand is meant to show it.', '']
+              'harder, and some catches fail. With the default plans the valve seats at '
+              'about 1.7 m/s on every closing: Table 2\'s soft stem (250 kN/m, compressed '
+              '1.6 mm by the preload) puts the seat contact 0.9 mm before the armature '
+              'reaches its face, at the flight\'s speed (config/studies/stem.yaml: 0.4 m/s '
+              'with a 2.5 MN/m stem). Closings planned for the seat too '
+              '(`plan_seating_goal`, opt-in) seat it at 0.06-0.11 m/s on the nominal '
+              'actuator through the sensors (PID, LQR; docs/robustness.md, seating), but '
+              'fail more catches on actuators the model does not match (README, "Soft '
+              'seating on the paper\'s stem"). This is the bench as a test stand is meant '
+              'to show it.', '']
     return lines
 
 
