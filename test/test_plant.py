@@ -190,3 +190,15 @@ def test_a_zero_lash_actuator_closes_on_its_seat_and_cycles(paper):
     assert [e.kind for e in trace.events] == ['opening', 'closing'] * 2
     assert not any(e.missed for e in trace.events), [e.as_dict() for e in trace.events]
     assert all(e.seating_velocity > 0 for e in trace.events if e.kind == 'closing')
+
+
+def test_a_trace_row_holds_the_reference_of_its_own_instant(paper):
+    """Each row's crank angle is the reference's at the row's time (the plant's, at the
+    period's end): 6 rpm deg per second on from the start angle, as the events score
+    the lift against it."""
+    from emva_ros.core.reference import START_CRANK_DEG
+    sim = bench(paper, 'pid')
+    trace = sim.run(2e-3)
+    t, crank = trace.array('t'), trace.array('crank_deg')
+    expected = (START_CRANK_DEG + 6.0 * 3000.0 * (t - 1e-3)) % 720.0
+    assert np.allclose(crank, expected, atol=1e-6)

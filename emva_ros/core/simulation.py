@@ -35,7 +35,9 @@ TRACE_FIELDS = ('t', 'x_a', 'x_v', 'v_a', 'v_v', 'lift', 'current_upper', 'curre
 
 @dataclass
 class Trace:
-    """Recorded signals, one row per control period."""
+    """Recorded signals, one row per control period: the plant and the engine reference
+    at the period's end (``t``); ``sensed_x_a``, ``estimated_x_a``, ``estimated_v_a``
+    what the controller read at its start and acted on over it."""
 
     rows: list[tuple] = field(default_factory=list)
     impacts: list[Impact] = field(default_factory=list)
@@ -88,11 +90,11 @@ class Simulation:
         self.last = step = self.rig.advance(volts, ref)
         s = step.signals
         self.trace.impacts.extend(step.impacts)
-        self.reference.step(pl.period)
+        now = self.reference.step(pl.period)  # the reference at the row's instant
         self.trace.events.extend(step.events)
         self.trace.rows.append((pl.t, s.x_a, s.x_v, s.v_a, s.v_v, s.lift, s.current_upper,
                                 s.current_lower, *pl.applied, s.force_upper, s.force_lower,
-                                ref.crank_deg, ref.lift, ref.valve_open, ref.cylinder_pressure,
+                                now.crank_deg, now.lift, now.valve_open, now.cylinder_pressure,
                                 *pl.energy, sensed, m.x_a, m.v_a))
 
     def run(self, duration: float) -> Trace:
