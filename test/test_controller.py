@@ -489,3 +489,20 @@ def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
     true_settled = median_error(closings(float('inf'), 'oracle'))
     assert median_error(closings(deadband, 'oracle')) < 0.5 * true_settled
     assert median_error(closings(deadband)) < median_error(closings(float('inf')))
+
+
+def test_a_rebound_at_the_release_is_not_a_stall_the_learning_law_gives_speed_for(paper):
+    """Above about 4000 rpm a transition is released soon after the last one landed,
+    while the armature still rebounds on its face; the estimate moving away there is not
+    a flight falling back short of its target (a turn-back counts past mid-stroke only).
+    Counted as one, it made the learning law give back approach speed after about every
+    other flight, and at 6000 rpm land ever harder (median 0.55 m/s over the last 12
+    landings of 14 cycles); now its
+    landings there stay near its 0.23 m/s target (median 0.2, none above 0.45)."""
+    import statistics
+    sim = bench(paper, 'learning', EngineSettings(rpm=6000.0))
+    events = sim.run(cycles_duration(14, 6000.0)).events
+    late = [e.landing_velocity for e in events[-12:]]
+    assert not any(e.missed for e in events[-12:])
+    assert statistics.median(late) < 0.3 and max(late) < 0.45
+    assert not any(f.turned_back for _, f in sim.trace.flights[-12:])

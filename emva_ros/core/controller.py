@@ -228,7 +228,9 @@ class ValveController:
             captured = gap < self.law.capture_gap()
             if gap < f.least_gap:
                 f.least_gap = gap
-            elif gap > f.least_gap + TURN_BACK:
+            elif gap > f.least_gap + TURN_BACK and f.least_gap < self.half:
+                # fell back on its way in, past mid-stroke (a release from a fresh landing
+                # starts on a bouncing armature: a rebound there is not a stall)
                 f.turned_back = True
             if captured or m.t - f.t0 > self.law.timeout(f.direction):
                 f.captured = captured

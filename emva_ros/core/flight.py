@@ -60,7 +60,8 @@ class Flight:
     on_time: bool = False  # released at its advanced instant (not late, not by hand)
     captured: bool = False  # ended at the face (not abandoned at the timeout)
     least_gap: float = float('inf')  # the estimate's closest approach to the face [m]
-    turned_back: bool = False  # the estimate fell back from its closest approach
+    turned_back: bool = False  # the estimate fell back from its closest approach, past
+    #                            mid-stroke (TURN_BACK; not a rebound at the release)
     seat_tau: float | None = None  # a seated closing: plan time [s] and estimated speed
     seat_speed: float | None = None  # [m/s] where the armature passed the plan's seat
 
