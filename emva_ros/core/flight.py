@@ -158,7 +158,10 @@ class ControllerSettings:
     # landing p95 of 0.40 against 0.36 m/s (the flights after a stall come in hard)
     learning_target: float = setting(0.23, 'm/s', 0.0, 1.0, name='learning.target',
                                      doc='learning: the estimated landing speed sought')
-    learning_step: float = setting(0.15, 'm/s', 0.0, 1.0, name='learning.step',
+    # a flight that fell back stalled: the learned approach was too slow for this
+    # actuator by more than its flight-to-flight scatter (0.1-0.2 m/s through the
+    # sensors); at 0.15 m/s the law crept back into the stall within a few cycles
+    learning_step: float = setting(0.3, 'm/s', 0.0, 1.0, name='learning.step',
                                    doc='learning: approach speed given back after a flight '
                                    'that fell back or was abandoned')
     learning_timing: float = setting(0.0, '1', 0.0, 1.0, name='learning.timing',
