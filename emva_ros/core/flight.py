@@ -154,8 +154,8 @@ class ControllerSettings:
                                    doc='learning: fraction of the last landing speed\'s '
                                    'excess over learning.target taken off the approach')
     # the paper's goal; sought at 0.15 m/s the learned approach sat at the stall edge: on
-    # 40 drawn actuators through the sensors 36 failed catches of 800 against 8, and a
-    # landing p95 of 0.40 against 0.36 m/s (the flights after a stall come in hard)
+    # 40 drawn actuators through the sensors 36 failed catches of 800 against 8 (5 with
+    # learning.step 0.3), landing p95 0.40 against 0.36 m/s (after a stall they come hard)
     learning_target: float = setting(0.23, 'm/s', 0.0, 1.0, name='learning.target',
                                      doc='learning: the estimated landing speed sought')
     # a flight that fell back stalled: the learned approach was too slow for this
