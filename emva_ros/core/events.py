@@ -174,7 +174,7 @@ class EventDetector:
         for a, b in zip(samples, samples[1:]):
             fa, fb = self._fraction(a, opening), self._fraction(b, opening)
             if ev.motion_start is None and fa < 0.01 <= fb:
-                ev.motion_start = _cross(a.t, fa, b.t, fb, 0.01)
+                ev.motion_start = crossing(a.t, fa, b.t, fb, 0.01)
 
     def flush(self) -> list[ValveEvent]:
         """Close the record in progress (end of run)."""
@@ -186,7 +186,7 @@ class EventDetector:
         frac, pfrac = self._fraction(s, opening), self._fraction(prev or s, opening)
         for level, name in LEVELS:
             if getattr(ev, name) is None and frac >= level:
-                t = _cross(prev.t if prev else s.t, pfrac, s.t, frac, level)
+                t = crossing(prev.t if prev else s.t, pfrac, s.t, frac, level)
                 setattr(ev, name, t)
                 if name == 't50':
                     ev._deg50 = _interp_deg(prev, s, t)
@@ -248,8 +248,9 @@ class EventDetector:
         return ev
 
 
-def _cross(t0: float, f0: float, t1: float, f1: float, level: float) -> float:
-    """Time at which a linearly interpolated signal crosses ``level``."""
+def crossing(t0: float, f0: float, t1: float, f1: float, level: float) -> float:
+    """Time at which a signal, linear between (t0, f0) and (t1, f1), crosses ``level``
+    (the events' crossings; the plans' leads are found the same way)."""
     if f1 == f0 or f0 >= level:
         return t1 if f0 < level else t0
     return t0 + (level - f0) / (f1 - f0) * (t1 - t0)

@@ -36,11 +36,11 @@ import control
 import numpy as np
 
 from emva_ros.core import linear
+from emva_ros.core.events import crossing
 from emva_ros.core.flight import (PAPER_LQR_GAIN, ControllerSettings, Flight,
                                   FlightLaw, Measurement, ValveGeometry, measure)
 from emva_ros.core.params import PlantParams
-from emva_ros.core.plan import (MOTION, SEATED_WINDOW, FlightPlan, Row, crossing_time,
-                                 model_flight)
+from emva_ros.core.plan import MOTION, SEATED_WINDOW, FlightPlan, Row, model_flight
 from emva_ros.core.reference import CYCLE_DEG, EngineSettings, FlightTimes
 
 
@@ -67,7 +67,7 @@ def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
         lift = geo.lift_of(plant.y[1])
         come = lift if direction > 0 else 1.0 - lift
         if t50 is None and come >= 0.5:  # between the samples, as the events score it
-            t50 = t - period + crossing_time((before, come), 0.5, period)
+            t50 = crossing(t - period, before, t, come, 0.5)
         before = come
         if any(i.surface == target for i in impacts):
             return FlightTimes(motion or t, t50 or t, t)

@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, NamedTuple, Sequence
 
 import numpy as np
 
-from emva_ros.core.events import TURN_BACK
+from emva_ros.core.events import TURN_BACK, crossing
 from emva_ros.core.flight import ControllerSettings, FlightLaw, ValveGeometry, measure
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
@@ -146,12 +146,12 @@ def seat_row(path: Sequence[Row]) -> int:
 
 def crossing_time(fractions: Sequence[float], level: float, period: float) -> float:
     """When [s] samples ``fractions`` (one per ``period`` from 0) first reach ``level``,
-    linear between the samples around it (the last sample's time if they never do)."""
+    linear between the samples around it (``events.crossing``; the last sample's time if
+    they never do)."""
     k = next((k for k, f in enumerate(fractions) if f >= level), len(fractions) - 1)
-    if k == 0 or fractions[k] < level or fractions[k] <= fractions[k - 1]:
+    if k == 0 or fractions[k] < level:
         return k * period
-    f0, f1 = fractions[k - 1], fractions[k]
-    return (k - 1 + (level - f0) / (f1 - f0)) * period
+    return crossing((k - 1) * period, fractions[k - 1], k * period, fractions[k], level)
 
 
 def profile_flux(tau: float, flux: float, ramp_time: float, soft_flux: float) -> float:
