@@ -202,12 +202,14 @@ def test_a_swap_back_resumes_the_learned_state(paper):
 
 
 def test_the_timing_check_uses_the_laws_own_flights(paper):
-    """The default event (50 % points 220 deg apart) fits the free flight at 6000 rpm but
-    not the soft-landing plans: their opening lands ~4.9 ms after its 50 % point. The
-    controller's check says so, naming close_deg; at 3000 rpm every law fits."""
+    """Without the closing's retard (close_retard 0) the default event's 50 % points are
+    220 deg apart at 6000 rpm: that fits the free flight but not the laws' flights (the
+    soft plans' opening lands ~4.9 ms after its 50 % point, the open loop's catch current
+    slows its flight). The controller's check says so, naming close_deg; at 3000 rpm
+    every law fits."""
     from emva_ros.core.actuator import describe
     from emva_ros.core.reference import EngineSettings, for_actuator, timing_problem
-    engine = for_actuator(EngineSettings(), describe(paper))
+    engine = for_actuator(EngineSettings(close_retard=0.0), describe(paper))
     assert timing_problem(engine, describe(paper), 6000.0) is None  # free flight fits
     for law in ('open_loop', 'pid'):
         ctl = ValveController(paper, law=law)
@@ -219,6 +221,28 @@ def test_the_timing_check_uses_the_laws_own_flights(paper):
     plan = ValveController(paper, law='pid').law.times(1)
     free = ValveController(paper, law='open_loop').law.times(1)
     assert plan.landing - plan.lead > free.landing - free.lead  # the soft approach is slow
+
+
+@pytest.mark.parametrize('law', ['open_loop', 'feedforward', 'pid', 'lqr', 'learning'])
+def test_the_default_timing_fits_every_laws_flights_up_to_5000_rpm(paper, law):
+    """The closing's retard above 3000 rpm (close_retard, 256 deg at 5000) makes room for
+    the flights each law plans up to 5000 rpm (without it the plan laws do not fit from
+    about 4600); at 6000 rpm (269 deg) the open loop and the free flight fit, the plans'
+    quick opening (7.6 ms to its landing) does not, and the check says so."""
+    from emva_ros.core.actuator import describe
+    from emva_ros.core.reference import EngineSettings, for_actuator, timing_problem
+    engine = for_actuator(EngineSettings(), describe(paper))
+    ctl = ValveController(paper, law=law)
+    for rpm in (600.0, 1500.0, 3000.0, 4500.0, 5000.0):
+        assert ctl.timing_problem(engine, rpm) is None, rpm
+        assert timing_problem(engine, describe(paper), rpm) is None, rpm
+    unretarded = for_actuator(EngineSettings(close_retard=0.0), describe(paper))
+    if law != 'open_loop':
+        assert ctl.timing_problem(unretarded, 5000.0) is not None
+    why = ctl.timing_problem(engine, 6000.0)
+    assert (why is None) == (law == 'open_loop'), why
+    assert why is None or why.startswith('close_deg: at 6000 rpm') and 'it is at 269' in why
+    assert timing_problem(engine, describe(paper), 6000.0) is None
 
 
 def test_the_timing_check_seats_a_closing_when_its_valve_seats(paper):
@@ -283,13 +307,13 @@ def test_a_higher_landing_goal_plans_shorter_flights_that_fit_more_speeds(paper)
 
 
 def test_the_quick_plans_bring_the_6000_rpm_closings_nearer_their_angle(paper):
-    """At 6000 rpm the soft plans' opening lands too late for the closing to be released
-    on time: the closings come 40-65 deg late. The quick plans, flown there by default,
-    halve that, with no failed catch."""
+    """At 6000 rpm without the closing's retard (close_retard 0) the soft plans' opening
+    lands too late for the closing to be released on time: the closings come 40-65 deg
+    late. The quick plans, flown there by default, halve that, with no failed catch."""
     import statistics
     late = {}
     for q in (0.0, 0.23):
-        sim = bench(paper, 'pid', EngineSettings(rpm=6000.0),
+        sim = bench(paper, 'pid', EngineSettings(rpm=6000.0, close_retard=0.0),
                     settings=ControllerSettings(plan_quick_goal=q))
         trace = sim.run(cycles_duration(8, 6000.0))
         events = [e for e in trace.events if e.cycle >= 3]
@@ -297,6 +321,26 @@ def test_the_quick_plans_bring_the_6000_rpm_closings_nearer_their_angle(paper):
         assert sim.controller.law.quick == (q > 0.0)
         late[q] = statistics.median(e.timing_error_deg for e in events if e.kind == 'closing')
     assert late[0.0] > 30.0 and late[0.23] < 0.6 * late[0.0]
+
+
+def test_the_closings_retard_puts_the_5000_rpm_valve_event_on_time(paper):
+    """At 5000 rpm the default closing without its retard (230 deg) is released soon
+    after the quick plans' opening has landed, while the holding coil's flux still rises;
+    through the sensors the release shift misjudges that (eq 6 on an estimated flux a few
+    mWb off) and the closings come about 4-6 deg early (+1.7 on the true state). With the
+    retard (256 deg there) the armature has rested: every event through the sensors is
+    within 3 deg of its angle, none missed."""
+    import statistics
+    errors = {}
+    for retard in (0.0, EngineSettings().close_retard):
+        sim = bench(paper, 'pid', EngineSettings(rpm=5000.0, close_retard=retard))
+        events = [e for e in sim.run(cycles_duration(8, 5000.0)).events if e.cycle >= 3]
+        assert len(events) >= 8 and not any(e.missed for e in events)
+        errors[retard] = [e.timing_error_deg for e in events]
+        closings = [e.timing_error_deg for e in events if e.kind == 'closing']
+        if retard == 0.0:
+            assert statistics.median(closings) < -3.0
+    assert max(map(abs, errors[EngineSettings().close_retard])) < 3.0
 
 
 def test_a_speed_change_switches_the_plans_between_flights_only(paper):
@@ -477,7 +521,8 @@ def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
 
     def closings(deadband, sensing='sensors'):
         monkeypatch.setattr(controller, 'SHIFT_DEADBAND', deadband)
-        events = bench(paper, 'pid', EngineSettings(rpm=4500.0), sensing=sensing,
+        events = bench(paper, 'pid', EngineSettings(rpm=4500.0, close_retard=0.0),
+                       sensing=sensing,
                        settings=ControllerSettings(plan_quick_goal=0.0)).run(
             cycles_duration(12, 4500.0)).events[8:]
         return [e for e in events if e.kind == 'closing']
@@ -500,7 +545,7 @@ def test_a_rebound_at_the_release_is_not_a_stall_the_learning_law_gives_speed_fo
     landings of 14 cycles); now its
     landings there stay near its 0.23 m/s target (median 0.2, none above 0.45)."""
     import statistics
-    sim = bench(paper, 'learning', EngineSettings(rpm=6000.0))
+    sim = bench(paper, 'learning', EngineSettings(rpm=6000.0, close_retard=0.0))
     events = sim.run(cycles_duration(14, 6000.0)).events
     late = [e.landing_velocity for e in events[-12:]]
     assert not any(e.missed for e in events[-12:])

@@ -58,6 +58,24 @@ def test_the_lift_crosses_half_at_the_requested_angles(profile):
     assert {x.open_deg for x in samples} == {40.0}
 
 
+@pytest.mark.parametrize('profile', ['transition', 'ideal'])
+def test_above_retard_rpm_the_closing_is_retarded_by_close_retard_per_1000_rpm(profile):
+    """An intake-closing map: at 6000 rpm the default closing (230 deg, 13 deg per 1000
+    rpm above 3000) is at 269 deg; the lift crosses 50 % there, the command window and
+    the samples (what the events score against) say so; open_deg does not move."""
+    s = EngineSettings(rpm=6000.0, profile=profile, transition_time=T, lift=6e-3)
+    assert s.closing_deg(3000.0) == 230.0 and s.closing_deg(1000.0) == 230.0
+    assert s.closing_deg(6000.0) == pytest.approx(230.0 + 13.0 * 3.0)
+    samples = run(EngineReference(s), 720.0 / (6 * 6000), dt=1e-6)
+    down = next(b.crank_deg for a, b in zip(samples, samples[1:])
+                if a.lift >= 3e-3 > b.lift or (a.lift > 3e-3 and b.lift == 3e-3))
+    assert down == pytest.approx(269.0, abs=0.1)
+    assert all(x.close_deg == pytest.approx(269.0) for x in samples)
+    assert {x.open_deg for x in samples} == {10.0}
+    assert all(x.valve_open == in_window(x.crank_deg, 10.0, 269.0) for x in samples)
+    assert EngineSettings(close_retard=0.0).closing_deg(6000.0) == 230.0
+
+
 def test_the_cylinder_is_compressed_only_after_the_lift_profile_has_closed_the_valve():
     s = EngineSettings(rpm=3000.0, open_deg=10.0, close_deg=230.0, transition_time=T)
     seal = sealing_deg(s)
@@ -93,7 +111,7 @@ def test_the_default_timing_is_feasible_at_every_speed(paper, rpm):
 @pytest.mark.parametrize('changes,name,says', [
     (dict(close_deg=310.0), 'close_deg', 'after latest_seat_deg'),  # seats after TDC - 30
     (dict(open_deg=690.0), 'open_deg', 'before earliest_lift_deg'),
-    (dict(close_deg=200.0), 'close_deg', 'min_dwell'),  # 190 deg: shorter than the flight
+    (dict(close_deg=170.0), 'close_deg', 'min_dwell'),  # 212 at 6000: 202 deg are too few
 ])
 def test_a_timing_the_actuator_cannot_meet_at_6000_rpm_is_refused_naming_it(paper, changes,
                                                                               name, says):

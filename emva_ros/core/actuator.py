@@ -28,6 +28,9 @@ class Actuator:
     catch_current: float  # pulls the larger load at an eighth of the stroke [A]
     release_time: float  # hold flux down to the load's flux at -supply [s]
     flight_window: float  # longest flight a catch may take [s]
+    opening_lead: float  # a free opening, from motion to 50 % lift [s]
+    closing_lead: float  # a free closing, from motion to 50 % lift [s]
+    closing_seat: float  # a free closing, from motion to the valve's seat [s]
 
     def as_dict(self) -> dict[str, float]:
         return dict(self.__dict__)
@@ -43,7 +46,11 @@ def describe(p: PlantParams) -> Actuator:
       balance (x_v = k_m / (k_m + k_l) x_a);
     * release time: the holding flux decays to the flux that just balances the load at
       the supply voltage (dlambda/dt = -V - R i, eq 6): the least delay from the release
-      command to motion.
+      command to motion;
+    * the free flight's 50 % lift and (closing) seat: the armature swings as
+      x = -d (s/2) cos(pi t / T) from face to face (d = +1 opening), the valve with it
+      through the static stem (x_v = r x_a, r = k_m / (k_m + k_l)); the valve meets its
+      seat at x_a = x_seat / r, about a millimetre before the armature's face.
     """
     m, coil = p.mechanics, p.coil
     mag = make_magnet(p.magnet)
@@ -60,5 +67,12 @@ def describe(p: PlantParams) -> Actuator:
     lam_load = mag.flux(mag.current_for_force(load, 0.0), 0.0)
     release = (lam_hold - lam_load) / (coil.supply_voltage + coil.resistance * hold)
     t_half = math.pi * math.sqrt((m.m_a + m.m_v) / (m.k_u + m.k_l))
+
+    def reach(x_a: float, direction: int) -> float:
+        """When the free flight passes armature position ``x_a`` [s after motion]."""
+        return t_half / math.pi * math.acos(max(-1.0, min(1.0, -direction * x_a / half)))
+
+    x50 = (p.seat_position + 0.5 * m.lift) / r  # the armature at 50 % lift
     return Actuator(p.stroke, m.lift, t_half, i_max, closed, opened, hold, min(catch, i_max),
-                    release, WINDOW_HALF_PERIODS * t_half)
+                    release, WINDOW_HALF_PERIODS * t_half, reach(x50, 1), reach(x50, -1),
+                    reach(p.seat_position / r, -1))

@@ -166,7 +166,7 @@ class ValveController:
     def timing_problem(self, engine: EngineSettings, rpm: float) -> str | None:
         """Why the active law cannot meet the engine's valve timing at ``rpm`` with the
         flights it plans on the model for it (``reference.timing_problem``), or None."""
-        quick = self.law.quick_for(engine.open_deg, engine.close_deg, rpm)
+        quick = self.law.quick_for(engine.open_deg, engine.closing_deg(rpm), rpm)
         return timing_problem(engine, self.actuator, rpm, opening=self.law.times(1, quick),
                               closing=self.law.times(-1, quick))
 

@@ -52,12 +52,13 @@ REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves 
 @functools.lru_cache(maxsize=64)
 def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
                     direction: int) -> FlightTimes:
-    """Fly the open loop once on the model: its motion, 50 % lift and landing times [s]
-    after the release command (the catch timeout where it does not get there)."""
+    """Fly the open loop once on the model: its motion, 50 % lift, landing and (a
+    closing) seat times [s] after the release command (the catch timeout where it does not
+    get there)."""
     plant, ctl = model_flight(p, s, OpenLoopLaw(p, s, period), period, direction)
     geo = ValveGeometry(p)
     target = 'lower_pole' if direction > 0 else 'upper_pole'
-    x0, motion, t50 = plant.y[0], None, None
+    x0, motion, t50, seat = plant.y[0], None, None, math.nan
     before = 0.0  # how far the lift has come, the period before
     for k in range(int(round(s.catch_timeout / period))):
         impacts = plant.step(*ctl.step(measure(plant), direction > 0))
@@ -69,10 +70,12 @@ def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
         if t50 is None and come >= 0.5:  # between the samples, as the events score it
             t50 = crossing(t - period, before, t, come, 0.5)
         before = come
+        if direction < 0 and math.isnan(seat) and any(i.surface == 'seat' for i in impacts):
+            seat = t
         if any(i.surface == target for i in impacts):
-            return FlightTimes(motion or t, t50 or t, t)
+            return FlightTimes(motion or t, t50 or t, t, seat)
     end = s.catch_timeout
-    return FlightTimes(motion or end, t50 or end, end)
+    return FlightTimes(motion or end, t50 or end, end, seat)
 
 
 class OpenLoopLaw(FlightLaw):

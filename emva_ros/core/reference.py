@@ -6,7 +6,12 @@ everything else SI.
 
 Valve timing: ``open_deg`` and ``close_deg`` are the crank angles at which the valve lift
 should cross half the full lift, opening and closing (as the ideal profile of Fig 7, a step
-there); the events are scored against them (``timing_error_deg``). The open command is
+there); the events are scored against them (``timing_error_deg``). Above ``retard_rpm``
+the closing's angle is retarded by ``close_retard`` per 1000 rpm (``closing_deg``: an
+intake-closing map, as an ECU's cam phaser schedules it): a later intake closing at high
+speed is what engines do for the inertial ram charge (Heywood, Internal Combustion Engine
+Fundamentals, 2nd ed., sec. 6.3: volumetric efficiency), and at 6000 rpm the actuator's
+soft flights need it (msg_docs/reference.md, feasible timing). The open command is
 true while the crank angle lies in ``[open_deg, close_deg)`` (cyclically); a controller
 that wants its valve on time starts each transition early, by the delay it predicts.
 
@@ -76,7 +81,13 @@ class EngineSettings:
     open_deg: float = setting(10.0, 'crank deg', 0.0, 720.0,
                               doc='crank angle of the opening\'s 50 % lift')
     close_deg: float = setting(230.0, 'crank deg', 0.0, 720.0,
-                               doc='crank angle of the closing\'s 50 % lift')
+                               doc='crank angle of the closing\'s 50 % lift (up to '
+                               'retard_rpm)')
+    close_retard: float = setting(13.0, 'crank deg/1000 rpm', 0.0, 100.0,
+                                  doc='the closing\'s 50 % lift this much later per 1000 '
+                                  'rpm above retard_rpm (an intake-closing map)')
+    retard_rpm: float = setting(3000.0, 'rpm', 0.0, 12000.0,
+                                doc='crank speed above which close_retard applies')
     profile: str = setting('transition', choices=PROFILES, doc='lift reference profile')
     transition_time: float = setting(0.0, 's', 0.0, 0.1,
                                      doc='duration of the transition profile (0: the '
@@ -100,6 +111,12 @@ class EngineSettings:
     def __post_init__(self) -> None:
         validate(self)
 
+    def closing_deg(self, rpm: float) -> float:
+        """Crank angle [deg] of the closing's 50 % lift at ``rpm``: ``close_deg``, retarded
+        by ``close_retard`` per 1000 rpm above ``retard_rpm``."""
+        retard = self.close_retard * max(rpm - self.retard_rpm, 0.0) / 1000.0
+        return (self.close_deg + retard) % CYCLE_DEG
+
     def lead_deg(self, rpm: float) -> float:
         """Crank degrees from the start of the reference's transition to its 50 % point."""
         if self.profile == 'transition':
@@ -122,10 +139,13 @@ class FlightTimes(NamedTuple):
     seat: float = math.nan  # a closing: the valve meets its seat (nan: with the landing)
 
 
-def free_flight(act: 'Actuator') -> FlightTimes:
-    """A spring-driven transition: the release, then the free half-period."""
-    return FlightTimes(act.release_time, act.release_time + 0.5 * act.half_period,
-                       act.release_time + act.half_period)
+def free_flight(act: 'Actuator', direction: int) -> FlightTimes:
+    """A spring-driven transition (``direction`` +1 opening): the release, then the free
+    half-period, the closing's valve seated before the armature lands."""
+    t0 = act.release_time
+    if direction > 0:
+        return FlightTimes(t0, t0 + act.opening_lead, t0 + act.half_period)
+    return FlightTimes(t0, t0 + act.closing_lead, t0 + act.half_period, t0 + act.closing_seat)
 
 
 def timing_problem(s: EngineSettings, act: 'Actuator', rpm: float,
@@ -141,8 +161,8 @@ def timing_problem(s: EngineSettings, act: 'Actuator', rpm: float,
     (by ``latest_seat_deg``); between the opening's landing and the closing's release it
     rests ``min_dwell``.
     """
-    opening = opening or free_flight(act)
-    closing = closing or free_flight(act)
+    opening = opening or free_flight(act, 1)
+    closing = closing or free_flight(act, -1)
     deg = 6.0 * rpm  # crank deg per second
     rise = (opening.lead - opening.motion) * deg
     before = (s.open_deg - s.earliest_lift_deg) % CYCLE_DEG  # room before the opening
@@ -153,13 +173,14 @@ def timing_problem(s: EngineSettings, act: 'Actuator', rpm: float,
                 f'leaving its seat to 50 % lift)')
     seated = closing.landing if math.isnan(closing.seat) else closing.seat
     fall = (seated - closing.lead) * deg
-    after = (s.latest_seat_deg - s.close_deg) % CYCLE_DEG
+    close = s.closing_deg(rpm)
+    after = (s.latest_seat_deg - close) % CYCLE_DEG
     if after > 360.0 or after < fall:
         return (f'close_deg: at {rpm:.0f} rpm the valve would be seated at '
-                f'{(s.close_deg + fall) % CYCLE_DEG:.0f} deg, after latest_seat_deg = '
+                f'{(close + fall) % CYCLE_DEG:.0f} deg, after latest_seat_deg = '
                 f'{s.latest_seat_deg:.0f} deg (the closing takes {fall:.0f} deg from 50 % '
                 f'lift to the seat)')
-    span = ((s.close_deg - s.open_deg) % CYCLE_DEG) / deg  # s between 50 % points
+    span = ((close - s.open_deg) % CYCLE_DEG) / deg  # s between 50 % points
     need = (opening.landing - opening.lead) + s.min_dwell + closing.lead
     if span < need:
         return (f'close_deg: at {rpm:.0f} rpm the valve is open for {span * 1e3:.2f} ms '
@@ -167,7 +188,8 @@ def timing_problem(s: EngineSettings, act: 'Actuator', rpm: float,
                 f'{(opening.landing - opening.lead) * 1e3:.2f} ms from the opening\'s 50 % '
                 f'point to landing, min_dwell = {s.min_dwell * 1e3:.2f} ms of rest and '
                 f'{closing.lead * 1e3:.2f} ms from the closing\'s command to its 50 % point '
-                f'(close_deg >= {(s.open_deg + need * deg) % CYCLE_DEG:.0f} deg)')
+                f'(the closing\'s 50 % point at or after '
+                f'{(s.open_deg + need * deg) % CYCLE_DEG:.0f} deg; it is at {close:.0f})')
     return None
 
 
@@ -217,22 +239,23 @@ class EngineReference:
     def sample(self) -> ReferenceSample:
         """The reference at the current instant."""
         s, angle = self.settings, self.revs_deg % CYCLE_DEG
-        lift, rate = self._lift(angle)
+        close = s.closing_deg(self.rpm)
+        lift, rate = self._lift(angle, close)
         return ReferenceSample(self.t, self.rpm, angle, int(self.revs_deg // CYCLE_DEG),
-                               in_window(angle, s.open_deg, s.close_deg), lift, rate,
-                               cylinder_pressure(angle, s), s.open_deg, s.close_deg)
+                               in_window(angle, s.open_deg, close), lift, rate,
+                               cylinder_pressure(angle, s), s.open_deg, close)
 
-    def _lift(self, angle: float) -> tuple[float, float]:
+    def _lift(self, angle: float, close: float) -> tuple[float, float]:
         """Reference lift [m] and its rate [m/s] at ``angle``: a transition (or ramp)
-        centred on each requested angle."""
+        centred on each requested angle (the closing's at ``close``)."""
         s = self.settings
         if s.profile == 'ideal':  # Fig 7
-            return (s.lift if in_window(angle, s.open_deg, s.close_deg) else 0.0), 0.0
+            return (s.lift if in_window(angle, s.open_deg, close) else 0.0), 0.0
         deg_per_s = 6.0 * max(self.rpm, 1e-9)
         lead = s.lead_deg(self.rpm)
-        opening = in_window(angle, s.open_deg - lead, s.close_deg - lead)
+        opening = in_window(angle, s.open_deg - lead, close - lead)
         # degrees past this half's 50 % point, from -lead (where its transition starts) on
-        d = (angle - (s.open_deg if opening else s.close_deg) + lead) % CYCLE_DEG - lead
+        d = (angle - (s.open_deg if opening else close) + lead) % CYCLE_DEG - lead
         if s.profile == 'smooth':  # Fig 8: 3-4-5 ramps of smooth_ramp_deg
             x, dx = quintic_ramp(d / s.smooth_ramp_deg + 0.5)
             dx *= deg_per_s / s.smooth_ramp_deg
@@ -252,7 +275,7 @@ def cylinder_volume_ratio(angle: float, cr: float, rod_ratio: float = 3.5) -> fl
 def sealing_deg(s: EngineSettings) -> float:
     """Crank angle [deg] at which the reference's lift profile has closed the valve: the
     closing's 50 % point plus the profile's lead."""
-    return (s.close_deg + s.lead_deg(s.rpm)) % CYCLE_DEG
+    return (s.closing_deg(s.rpm) + s.lead_deg(s.rpm)) % CYCLE_DEG
 
 
 def cylinder_pressure(angle: float, s: EngineSettings) -> float:
