@@ -16,10 +16,10 @@ import control
 import numpy as np
 
 from emva_ros.core import linear
-from emva_ros.core.controller import PAPER_LQR_GAIN, ControllerSettings
+from emva_ros.core.controller import PAPER_LQR_GAIN, ControllerSettings, ValveController
 from emva_ros.core.params import load_plant_params
 from emva_ros.core.actuator import describe
-from emva_ros.core.reference import EngineSettings, for_actuator
+from emva_ros.core.reference import EngineSettings, for_actuator, free_flight
 from emva_ros.core.spread import load_design
 from emva_ros.core.simulation import bench, cycles_duration
 
@@ -265,28 +265,39 @@ def open_loop_calibration_section(p) -> list[str]:
 def rpm6000_section(p) -> list[str]:
     act = describe(p)
     s = for_actuator(EngineSettings(rpm=6000.0), act)
+    deg = 6.0 * 6000.0
+    up, down = free_flight(act, 1), free_flight(act, -1)
     lines = ['## 6000 rpm (Fig 20)', '',
-             f'The default valve timing ({s.open_deg:.0f} and {s.close_deg:.0f} deg: where the '
-             'lift should cross 50 %) is feasible at 6000 rpm by the reference\'s check '
-             '(`reference.timing_problem`): the lift leaves its seat at '
-             f'{(s.open_deg - 3 * 6000 * act.half_period) % 720:.0f} deg and is seated by '
-             f'{(s.close_deg + 3 * 6000 * act.half_period) % 720:.0f} deg (before '
+             f'The default valve timing ({s.open_deg:.0f} deg, and {s.close_deg:.0f} deg '
+             f'retarded to {s.closing_deg(6000.0):.0f} at this speed: where the lift should '
+             'cross 50 %) is feasible at 6000 rpm by the reference\'s check of the free '
+             'flight (`reference.timing_problem`): the lift leaves its seat by '
+             f'{(s.open_deg - (up.lead - up.motion) * deg) % 720:.0f} deg and is seated at '
+             f'{(s.closing_deg(6000.0) + (down.seat - down.lead) * deg) % 720:.0f} deg (by '
              f'`latest_seat_deg` = {s.latest_seat_deg:.0f}), with the actuator\'s '
              f'{act.half_period * 1e3:.2f} ms half-period of flight and '
              f'{act.release_time * 1e3:.2f} ms of release. The paper\'s 3.42 ms transition '
-             f'spans {6 * 6000 * 3.42e-3:.0f} crank degrees at this speed.', '',
+             f'spans {deg * 3.42e-3:.0f} crank degrees at this speed. The runs below are '
+             'those of the paper\'s figure (4 cycles from the start, no warm-up); '
+             'docs/robustness.md has the benchmark.', '',
              '| controller | sensing | worst landing | worst seating | longest 5-95 % | '
              'timing error | failed catches |', '|---|---|---|---|---|---|---|']
+    missed, timing = {}, {}
     for law in ('open_loop', 'pid', 'lqr'):
         for sensing in ('oracle', 'sensors'):
             ev = run_law(p, law, 6000.0, 4, sensing=sensing)
             lines.append(_row(law, sensing, ev))
-    lines += ['', 'Verdict: the open loop catches every transition; the flight laws, which '
-              'start each transition at the command edge and plan their flux on flights as '
-              'long as the flight window, miss them: **not reproduced** with the controllers '
-              'as they stand (the controller issue: commands advanced by the predicted delay, '
-              'flight windows that fit the event). The timing errors show why: a transition '
-              'started at the 50 % angle is late by its release and half its flight.', '']
+            missed[law, sensing] = sum(e['missed'] for e in ev)
+            timing[law, sensing] = max(abs(e['timing_error_deg']) for e in ev
+                                       if e['timing_error_deg'] is not None)
+    failing = sorted({law for (law, _), n in missed.items() if n})
+    why = ValveController(p, law='pid').timing_problem(s, 6000.0)
+    lines += ['', 'Verdict: ' + ('every law catches every transition'
+                                 if not failing else f'{", ".join(failing)} fail catches')
+              + f'; the worst timing error is {max(timing.values()):.0f} deg. '
+              + ('The controller finds the event too short for its plans at this speed: '
+                 f'"{why}".' if why else 'The event fits the laws\' plans at this speed.'),
+              '']
     return lines
 
 
