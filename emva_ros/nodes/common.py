@@ -270,16 +270,17 @@ def settle(node: Node, timeout: float = 1.0) -> None:
             return
 
 
-def drain(executor: Any, node: Any, quiet: float = 0.1, limit: float = 3.0) -> None:
-    """A recorder asked to stop first takes what is already delivered: spin until its
-    ``received`` count stays put for ``quiet`` s (at most ``limit`` s)."""
-    end = time.monotonic() + limit
-    while time.monotonic() < end:
-        before, until = node.received, time.monotonic() + quiet
-        while time.monotonic() < until:
-            executor.spin_once(timeout_sec=quiet / 4)
-        if node.received == before:
-            return
+def drain(executor: Any, node: Any, idle: int = 4, spin: float = 0.025,
+          limit: float = 3.0) -> None:
+    """A recorder asked to stop first takes what is already delivered: spin until
+    ``idle`` spins in a row (each waiting up to ``spin`` s for work) bring no message in
+    (at most ``limit`` s). Counted in spins, not wall time: a process starved of the CPU
+    while its queue fills still takes it all."""
+    end, quiet = time.monotonic() + limit, 0
+    while quiet < idle and time.monotonic() < end:
+        before = node.received
+        executor.spin_once(timeout_sec=spin)
+        quiet = quiet + 1 if node.received == before else 0
 
 
 def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
