@@ -325,11 +325,13 @@ def test_the_quick_plans_bring_the_6000_rpm_closings_nearer_their_angle(paper):
 
 def test_the_closings_retard_puts_the_5000_rpm_valve_event_on_time(paper):
     """At 5000 rpm the default closing without its retard (230 deg) is released soon
-    after the quick plans' opening has landed, while the holding coil's flux still rises;
-    through the sensors the release shift misjudges that (eq 6 on an estimated flux a few
-    mWb off) and the closings come about 4-6 deg early (+1.7 on the true state). With the
-    retard (256 deg there) the armature has rested: every event through the sensors is
-    within 3 deg of its angle, none missed."""
+    after the quick plans' opening has landed, while the armature still rebounds and the
+    holding coil's flux still rises; through the sensors the release comes 0.1-0.2 ms
+    sooner than on the true state (an estimated flux 1-2 mWb off in eq 6) and the plan's
+    re-timing at motion start, misled by the rebound, runs the flight ahead: the closings
+    come about 4-6 deg early (+1.7 on the true state). With the retard (256 deg there) the
+    armature has rested: every event through the sensors is within 3 deg of its angle,
+    none missed."""
     import statistics
     errors = {}
     for retard in (0.0, EngineSettings().close_retard):
