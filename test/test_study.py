@@ -74,7 +74,11 @@ def test_points_are_the_grid_times_the_draws_and_reproducible():
     assert {(p['controller'], p['actuator_seed']) for p in points} == {
         (c, s) for c in ('pid', 'lqr') for s in range(-1, 4)}
     forces = [p['plant.loads.disturbance_force'] for p in points]
-    assert all(-40.0 <= f <= 40.0 for f in forces) and len(set(forces)) == 20
+    assert all(-40.0 <= f <= 40.0 for f in forces) and len(set(forces)) == 10
+    # paired: each law meets the same draws for the same actuator and sample
+    pid, lqr = ([f for p, f in zip(points, forces) if p['controller'] == c]
+                for c in ('pid', 'lqr'))
+    assert pid == lqr and len(set(pid)) == 10
     assert parse_study(SMALL).points() == points  # same file and seed: same points
     assert parse_study({**SMALL, 'seed': 4}).points() != points
 

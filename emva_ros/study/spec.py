@@ -142,14 +142,19 @@ class Study:
         return n
 
     def points(self) -> list[dict[str, Any]]:
-        """Every point's inputs, in a fixed order; random draws depend only on the study
-        seed and the point's index (so a rerun or another cluster draws the same)."""
+        """Every point's inputs, in a fixed order. The random draws depend only on the
+        study seed, the point's inputs other than the controller, and its sample: a rerun
+        or another cluster draws the same, and every law meets the same draws (a paired
+        comparison: the same actuator gets the same force whichever law flies it)."""
         out = []
         combos = itertools.product(*self.grid.values()) if self.grid else [()]
+        paired: dict[tuple[Any, ...], int] = {}  # the inputs but the controller -> key
         for combo in combos:
-            for _ in range(self.samples):
+            others = tuple(v for k, v in zip(self.grid, combo) if k != 'controller')
+            key = paired.setdefault(others, len(paired))
+            for sample in range(self.samples):
                 index = len(out)
-                rng = np.random.Generator(np.random.PCG64([self.seed, index]))
+                rng = np.random.Generator(np.random.PCG64([self.seed, key, sample]))
                 inputs = dict(zip(self.grid, combo))
                 for name, (kind, args) in self.random.items():
                     inputs[name] = draw(kind, args, rng, parameter_spec(name))
