@@ -42,6 +42,35 @@ def test_supply_sag_clips_the_commands(paper):
     assert max(abs(v) for v in plant.applied) <= 12.0 + 1e-12
 
 
+def test_a_hot_coil_on_a_sagged_supply_cannot_catch_a_closing_at_all(paper):
+    """The robustness grid's envelope (config/studies/envelope.yaml): a coil 90 K above
+    20 C (R +35 %) with the supply at 80 % drives at most about 41 A. After the valve
+    seats, the armature flies its last millimetre alone against the upper spring; even
+    the most pull the catching coil can give, full current from the release command on,
+    on the true state, leaves it short: it turns back before its face, every closing (a
+    failed catch by the definition, whatever the law). At full supply it lands. (On the
+    nominal actuator at 80 % the closings go from all caught at 60 K to all failed at
+    75 K, for this open loop and for the learning law alike; the spread's coils run 0-100
+    K above 20 C.)"""
+    from emva_ros.core.controller import ControllerSettings
+    from emva_ros.core.reference import EngineSettings
+    from emva_ros.core.simulation import bench, cycles_duration
+    hot = paper.replace(coil={'resistance': paper.coil.resistance * (1 + 0.00393 * 90)})
+    full_pull = ControllerSettings(catch_current=68.0, catch_delay=0.0)
+    failures = {}
+    for supply in (1.0, 0.8):
+        sim = bench(hot, 'open_loop', EngineSettings(rpm=3000.0), model=paper,
+                    settings=full_pull, sensing='oracle')
+        sim.plant.faults = Faults(supply_scale=supply)
+        events = [e for e in sim.run(cycles_duration(5, 3000.0)).events if e.cycle >= 2]
+        closings = [e for e in events if e.kind == 'closing']
+        assert len(closings) >= 3
+        failures[supply] = [e.failure for e in closings]
+        assert all(e.failure is None for e in events if e.kind == 'opening')
+    assert failures[1.0] == [None] * len(failures[1.0])
+    assert all(f and f.startswith('turned back') for f in failures[0.8]), failures[0.8]
+
+
 def test_added_friction_slows_the_flight(paper):
     healthy, _ = opening(paper, Faults())
     rubbing, _ = opening(paper, Faults(added_friction=300.0))

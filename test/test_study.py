@@ -284,3 +284,26 @@ def test_mode_nodes_runs_the_ros_bench_and_scores_it_like_offline(tmp_path):
         assert r[0]['failed_catches'] == 0 and r[0]['landing_max_m_s'] < 0.3  # pid, soft
     assert rows['nodes'][1]['landing_max_m_s'] == pytest.approx(
         rows['offline'][1]['landing_max_m_s'], rel=0.01)
+
+
+def test_the_envelope_splits_the_grids_failed_catches_by_what_can_be_caught(tmp_path):
+    """docs/robustness.md's envelope table: a law's failed catches at the points where the
+    envelope's open loop also fails one are beyond the envelope, the rest within it."""
+    from emva_ros.tools.robustness import envelope_lines
+
+    def journal(name, rows):
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / 'points.jsonl').write_text(
+            ''.join(json.dumps({'point': i, **r}) + '\n' for i, r in enumerate(rows)))
+        return folder
+    envelope = journal('envelope', [
+        {'rpm': 3000.0, 'actuator_seed': 0, 'failed_catches': 11, 'events': 21},
+        {'rpm': 3000.0, 'actuator_seed': 1, 'failed_catches': 0, 'events': 21}])
+    robust = journal('robustness', [
+        {'controller': 'lqr', 'rpm': 3000.0, 'actuator_seed': 0, 'failed_catches': 12,
+         'events': 21},
+        {'controller': 'lqr', 'rpm': 3000.0, 'actuator_seed': 1, 'failed_catches': 2,
+         'events': 21}])
+    rows = [line for line in envelope_lines(robust, envelope) if line.startswith('| lqr')]
+    assert rows == ['| lqr | 3000 | 1 | 14/42 | 12 | 2 |']

@@ -167,6 +167,8 @@ class Study:
                 'external': list(self.external),
                 'warmup': self.warmup_cycles, 'seed': self.seed, 'grid': self.grid,
                 'random': self.random, 'samples': self.samples, 'fixed': self.fixed}
+        if self.random:  # the draws paired across laws (a folder of unpaired ones differs)
+            what['draws'] = 'paired'
         return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -1,4 +1,4 @@
-"""The controllers' robustness benchmark: ten studies on Dask, one report.
+"""The controllers' robustness benchmark: eleven studies on Dask, one report.
 
     python -m emva_ros.tools.robustness [--out DIR] [--doc docs/robustness.md]
                                         [--scheduler ADDR] [--workers N]
@@ -7,14 +7,16 @@ Runs config/studies/nominal.yaml (each law on the nominal actuator, 600-6000 rpm
 factors.yaml (supply and an added valve force, one at a time), spread.yaml (30 drawn
 actuators alone) and robustness.yaml (each law x 3000/6000 rpm x the nominal actuator and 100
 drawn from the design's spread, each with a valve force of +-40 N the model lacks and the
-supply at 80 %), stem.yaml (the stem stiffness that sets the seating speed),
+supply at 80 %), envelope.yaml (the same grid flown with the most pull the catching coil
+can give, on the true state: which points can be caught at all), stem.yaml (the stem
+stiffness that sets the seating speed),
 landing_goal.yaml and landing_goal_spread.yaml (how soft a landing the flight plans aim
 for against how long their flights take), seating.yaml and seating_factors.yaml (closings
 planned for the valve's seat too, plan_seating_goal, on the nominal actuator and off it),
-all through the sensors, and knowledge.yaml (the same laws with the true actuator as their
-model and/or the true state, for comparison); 20 warm-up cycles then 10 scored; resumes
-what a previous run left; writes each study's report and table under --out and the
-combined page to --doc. About 30 minutes on a 2-core machine.
+through the sensors but the envelope, and knowledge.yaml (the same laws with the true
+actuator as their model and/or the true state, for comparison); 20 warm-up cycles then
+10 scored; resumes what a previous run left; writes each study's report and table under
+--out and the combined page to --doc. About 30 minutes on a 2-core machine.
 """
 from __future__ import annotations
 
@@ -30,7 +32,8 @@ from emva_ros.study.report import group_summary, markdown_table, sensitivity, ta
 from emva_ros.study.runner import Journal, run_study
 from emva_ros.study.spec import load_study
 
-STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'stem.yaml',
+STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'envelope.yaml',
+           'stem.yaml',
            'landing_goal.yaml', 'landing_goal_spread.yaml', 'seating.yaml',
            'seating_factors.yaml', 'knowledge.yaml')
 PAPER_GOAL = 0.23  # m/s, the seed paper's soft-landing goal
@@ -62,6 +65,28 @@ def section(name: str, folder: Path) -> list[str]:
     return lines
 
 
+def envelope_lines(robust: Path, envelope: Path) -> list[str]:
+    """The robustness grid's failed catches split by whether the point is caught at all
+    by the most pull the catching coil can give (study envelope: same grid, same draws)."""
+    beyond = {(r['rpm'], r['actuator_seed']) for r in Journal(envelope).rows().values()
+              if r['failed_catches']}
+    counts: dict[tuple[str, float], list[int]] = {}
+    for r in Journal(robust).rows().values():
+        c = counts.setdefault((r['controller'], r['rpm']), [0, 0, 0])
+        c[0] += r['failed_catches'] or 0
+        c[1] += (r['failed_catches'] or 0) if (r['rpm'], r['actuator_seed']) in beyond else 0
+        c[2] += r['events'] or 0
+    lines = ['The robustness grid against its envelope: at the points where even the '
+             'envelope\'s open loop fails a catch, no law can catch by pulling harder or '
+             'sooner.', '', '| controller | rpm | points beyond the envelope | failed '
+             'catches | of them beyond the envelope | within it |', '|---|---|---|---|---|---|']
+    for (law, rpm), (failed, out, events) in sorted(counts.items()):
+        n = sum(1 for k in beyond if k[0] == rpm)
+        lines.append(f'| {law} | {rpm:.0f} | {n} | {failed}/{events} | {out} | '
+                     f'{failed - out} |')
+    return lines + ['']
+
+
 def main(argv: list[str] | None = None) -> int:
     from emva_ros.tools.bench import isolate_dds
     ap = argparse.ArgumentParser(prog='robustness', description=__doc__.split('\n')[0])
@@ -89,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
         report = write_report(Journal(folder).rows(), study, folder)
         print(f'{study.name}: {ran} points run now of {total}; {report}')
         lines += section(name, folder)
+        if name == 'envelope.yaml':
+            lines += envelope_lines(Path(args.out) / 'robustness', folder)
         hist = folder / 'histograms.png'
         if hist.exists():
             target = doc.parent / f'robustness_{study.name}.png'
