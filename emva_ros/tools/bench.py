@@ -41,6 +41,7 @@ from emva_ros.wire import schema
 # sent (a loaded 2-core machine took more than the in-process 1 s: a run lost 52 of 1753)
 SETTLE_PROCESS = 10.0
 
+
 def isolate_dds() -> None:
     """Keep discovery on loopback with a domain of our own (unless the user chose)."""
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -262,8 +263,9 @@ class Bench:
         self.closed = True
         if self.in_process_logger:
             self.logger.close()  # the bag closed while its node still runs
-        for node in self.nodes.values():  # a logger in another process gets the last
-            settle(node, 1.0 if self.in_process_logger else SETTLE_PROCESS)  # messages
+        wait = 1.0 if self.in_process_logger else SETTLE_PROCESS
+        for node in self.nodes.values():
+            settle(node, wait)  # a logger in another process gets the last messages
         for node in self.nodes.values():
             node.destroy_node()
         self.executor.shutdown()
