@@ -94,6 +94,22 @@ def test_the_cylinder_is_compressed_only_after_the_lift_profile_has_closed_the_v
     assert cylinder_pressure(600.0, s) == s.exhaust_pressure
 
 
+def test_during_an_rpm_ramp_the_cylinder_seals_where_the_present_speed_closes_the_valve():
+    """Ramping to 6000 rpm and now at 4500, the reference closes the valve at 4500 rpm's
+    retarded angle: the charge is compressed from that angle on, not from 6000 rpm's."""
+    s = EngineSettings(rpm=6000.0, transition_time=T)
+    now, target = sealing_deg(s, 4500.0), sealing_deg(s)
+    assert now < target - 10.0
+    ref = EngineReference(s)
+    ref.rpm = 4500.0  # part way up the ramp
+    ref.revs_deg = 0.5 * (now + target)
+    sample = ref.sample()
+    assert sample.close_deg == pytest.approx(s.closing_deg(4500.0))
+    assert sample.lift == 0.0
+    assert sample.cylinder_pressure > s.intake_pressure
+    assert cylinder_pressure(sample.crank_deg, s) == s.intake_pressure  # at 6000 rpm: open
+
+
 def test_the_transition_defaults_to_the_actuators_half_period(paper):
     act = describe(paper)
     s = for_actuator(EngineSettings(), act)

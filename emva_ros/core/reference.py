@@ -243,7 +243,7 @@ class EngineReference:
         lift, rate = self._lift(angle, close)
         return ReferenceSample(self.t, self.rpm, angle, int(self.revs_deg // CYCLE_DEG),
                                in_window(angle, s.open_deg, close), lift, rate,
-                               cylinder_pressure(angle, s), s.open_deg, close)
+                               cylinder_pressure(angle, s, self.rpm), s.open_deg, close)
 
     def _lift(self, angle: float, close: float) -> tuple[float, float]:
         """Reference lift [m] and its rate [m/s] at ``angle``: a transition (or ramp)
@@ -272,17 +272,20 @@ def cylinder_volume_ratio(angle: float, cr: float, rod_ratio: float = 3.5) -> fl
     return 1.0 + 0.5 * (cr - 1.0) * piston
 
 
-def sealing_deg(s: EngineSettings) -> float:
+def sealing_deg(s: EngineSettings, rpm: float | None = None) -> float:
     """Crank angle [deg] at which the reference's lift profile has closed the valve: the
-    closing's 50 % point plus the profile's lead."""
-    return (s.closing_deg(s.rpm) + s.lead_deg(s.rpm)) % CYCLE_DEG
+    closing's 50 % point plus the profile's lead, at engine speed ``rpm`` (default: the
+    target ``s.rpm``; the reference passes its present speed, as for its window)."""
+    rpm = s.rpm if rpm is None else rpm
+    return (s.closing_deg(rpm) + s.lead_deg(rpm)) % CYCLE_DEG
 
 
-def cylinder_pressure(angle: float, s: EngineSettings) -> float:
-    """Cylinder pressure [Pa] seen by the intake valve face over the cycle.
+def cylinder_pressure(angle: float, s: EngineSettings, rpm: float | None = None) -> float:
+    """Cylinder pressure [Pa] seen by the intake valve face over the cycle, at engine
+    speed ``rpm`` (default ``s.rpm``).
 
     Intake pressure while the intake valve is open, that is from the opening command
-    until the lift profile has closed it (``sealing_deg``), and until BDC; polytropic
+    until the lift profile has closed it (``sealing_deg`` at ``rpm``), and until BDC; polytropic
     compression (``polytropic_index``) from the later of BDC and that sealing; a firing
     pulse near 370 deg lifting the peak to ``peak_pressure``; polytropic expansion; the
     exhaust stroke (540-720 deg) at ``exhaust_pressure``. Enough to load the valve face
@@ -292,7 +295,7 @@ def cylinder_pressure(angle: float, s: EngineSettings) -> float:
     a = angle % CYCLE_DEG
     if a >= 540.0:
         return s.exhaust_pressure
-    seal = sealing_deg(s)
+    seal = sealing_deg(s, rpm)
     start = max(180.0, seal) if seal < 540.0 else 180.0
     if a < start or in_window(a, s.open_deg, seal):
         return s.intake_pressure
