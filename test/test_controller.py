@@ -553,3 +553,33 @@ def test_a_rebound_at_the_release_is_not_a_stall_the_learning_law_gives_speed_fo
     assert not any(e.missed for e in events[-12:])
     assert statistics.median(late) < 0.3 and max(late) < 0.45
     assert not any(f.turned_back for _, f in sim.trace.flights[-12:])
+
+
+def test_a_sagging_supply_is_compensated_from_its_measurement(paper):
+    """The law's supply map (flown on its model): no delay at the model's supply, later
+    the lower the supply. At 80 % supply the nominal actuator's releases come later than
+    the leads flown at 24 V predict: LQR through the sensors opens about 5 crank deg late
+    at 3000 rpm when the measured supply is withheld from the controller, and within 1
+    deg when the controller compensates its leads by the measured supply."""
+    import math
+
+    from emva_ros.core.faults import Faults
+    ctl = ValveController(paper, law='lqr')
+    volts, delays = ctl.law.supply_maps[(1, False)]
+    nominal = paper.coil.supply_voltage
+    assert delays[list(volts).index(nominal)] == 0.0
+    assert all(a > b for a, b in zip(delays, delays[1:]))  # a lower supply flies later
+
+    def openings(withheld):
+        sim = bench(paper, 'lqr', EngineSettings(rpm=3000.0))
+        sim.plant.faults = Faults(supply_scale=0.8)
+        if withheld:
+            estimate = sim.estimate
+            sim.estimate = lambda: estimate()._replace(supply=math.nan)
+        events = sim.run(cycles_duration(8, 3000.0)).events[4:]
+        errors = sorted(e.timing_error_deg for e in events
+                        if e.kind == 'opening' and not e.missed)
+        assert len(errors) >= 3
+        return errors[len(errors) // 2]
+    assert openings(withheld=True) > 3.0
+    assert abs(openings(withheld=False)) < 1.0

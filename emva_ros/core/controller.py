@@ -9,10 +9,11 @@ Structure (as ros2_control's controller manager: one interface, switched between
 * Timing: given the engine reference, each transition is released early by the active
   law's predicted delay from release to 50 % lift (``law.lead``, from a settled hold),
   corrected by the holding coil's present flux (``release_shift``: a release soon after
-  a landing starts sooner), so that the lift crosses 50 % at the requested crank angle;
-  without a reference it follows the open command. Between flights the law is told
-  which of its plans fit the event at the engine's speed (``law.quick_for``: the soft
-  plans, or above about 4000 rpm on the paper's actuator the quick ones).
+  a landing starts sooner) and by the measured supply (``supply_delay``), so that the
+  lift crosses 50 % at the requested crank angle; without a reference it follows the
+  open command. Between flights the law is told which of its plans fit the event at the
+  engine's speed (``law.quick_for``: the soft plans, or above about 4000 rpm on the
+  paper's actuator the quick ones).
 * A flux loop turns a current demand into a voltage: ``V = R i + beta (lambda_ref -
   lambda) / T``, clipped to +-V_app (the driver's supply, Table 1).
 * A swap is bumpless: the new law's current demand is blended from the old one's over
@@ -25,11 +26,13 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any
 
+import numpy as np
+
 from emva_ros.core.actuator import describe
 from emva_ros.core.flight import (PAPER_LQR_GAIN, PAPER_PID_GAIN, ControllerSettings, Flight,
                                   Measurement, ValveGeometry, measure)
 from emva_ros.core.events import TURN_BACK
-from emva_ros.core.laws import LAW_CLASSES, FlightLaw
+from emva_ros.core.laws import LAW_CLASSES, FlightLaw, supply_map
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
 from emva_ros.core.reference import (CYCLE_DEG, EngineSettings, ReferenceSample, in_window,
@@ -43,6 +46,7 @@ __all__ = ['CONTROLLER_TYPE', 'LAWS', 'MODELS', 'PAPER_LQR_GAIN', 'PAPER_PID_GAI
 LAWS = tuple(LAW_CLASSES)
 MODELS = ('nominal', 'oracle')  # the laws' model: the design's nominal actuator, or the truth
 SHIFT_DEADBAND = 2.0  # control periods: a smaller release shift is a settled hold's noise
+SUPPLY_TIME = 1e-3  # s: the measured supply's low-pass (its noise, not its sag)
 CONTROLLER_TYPE = Spec('controller_type', 'pid', choices=LAWS, doc='flight law')
 
 
@@ -77,6 +81,7 @@ class ValveController:
         self.finished: list[tuple[str, Flight]] = []  # (law, flight) ended; drained by users
         self.holding_flux: float | None = None  # estimated flux of the holding coil [Wb]
         self._hold_flux = (-1.0, 0.0)  # (hold current [A], its settled flux [Wb])
+        self.supply = p.coil.supply_voltage  # measured supply [V] (the model's if none)
 
     def _make_law(self, name: str, settings: ControllerSettings,
                   ready: bool = True) -> FlightLaw:
@@ -143,6 +148,8 @@ class ValveController:
         # from a fresh landing (catch flux) starts sooner than from a settled hold
         self.holding_flux = (m.flux_lower if self.phase in ('open', 'opening')
                              else m.flux_upper)
+        if m.supply > 0.0:  # measured, low-passed (nan or absent: keep the model's)
+            self.supply += min(self.period / SUPPLY_TIME, 1.0) * (m.supply - self.supply)
         if ref is not None and self.flight is None:  # the plans that fit the event
             self.law.quick = self.law.quick_for(ref.open_deg, ref.close_deg, ref.rpm)
         self._advance_phase(m, self.command(valve_open, ref), ref)
@@ -173,28 +180,42 @@ class ValveController:
     def lead_deg(self, direction: int, rpm: float) -> float:
         """Crank degrees by which a transition is released before its requested angle:
         the law's predicted lead, corrected by the release's delay from the present
-        holding flux (``release_shift``)."""
-        lead = self.law.lead(direction) + self.release_shift(direction)
+        holding flux (``release_shift``) and by the measured supply (``supply_delay``)."""
+        lead = (self.law.lead(direction) + self.supply_delay(direction)
+                + self.release_shift(direction))
         return 6.0 * rpm * (lead + 0.5 * self.period)
 
     def release_shift(self, direction: int) -> float:
         """How much later [s] than from a settled hold the armature starts to move if
         released now: the holding coil's estimated flux is above or below the settled
-        hold flux, and the release drives it down at -(V + R i_hold) (eq 6). Negative
-        (sooner) right after a landing, while the catch flux is still below the hold
-        flux; never more than the law's motion time sooner; 0 within ``SHIFT_DEADBAND``
-        periods (a settled hold's estimate noise)."""
+        hold flux, and the release drives it down at -(V + R i_hold) (eq 6, V the measured
+        supply). Negative (sooner) right after a landing, while the catch flux is still
+        below the hold flux; never more than the law's motion time sooner; 0 within
+        ``SHIFT_DEADBAND`` periods (a settled hold's estimate noise)."""
         if self.holding_flux is None:
             return 0.0
         c, hold = self.p.coil, self.settings.hold_current
         if self._hold_flux[0] != hold:  # the settled hold flux, once per hold current
             self._hold_flux = (hold, self.magnet.flux(hold + self.p.magnet.pm_bias_current,
                                                       0.0))
-        shift = (self.holding_flux - self._hold_flux[1]) / (c.supply_voltage
-                                                            + c.resistance * hold)
+        shift = (self.holding_flux - self._hold_flux[1]) / (self.supply + c.resistance * hold)
         if abs(shift) < SHIFT_DEADBAND * self.period:
             return 0.0
         return max(shift, -self.law.times(direction).motion)
+
+    def supply_delay(self, direction: int) -> float:
+        """How much later [s] than at the model's supply the active law's flight crosses
+        50 % lift at the measured supply: a sagging supply releases the holding coil and
+        raises the catching coil's flux more slowly (eq 6). Interpolated in the law's
+        supply map (``laws.supply_map``: the law flown on its model at supplies from 60 to
+        120 %, by ``law.prepare``), as an engine ECU compensates its injectors' dead time
+        for the battery voltage."""
+        law = self.law
+        key = (direction, law.quick)
+        if key not in law.supply_maps:
+            law.supply_maps[key] = supply_map(law, direction, law.quick)
+        volts, delays = law.supply_maps[key]
+        return float(np.interp(self.supply, volts, delays))
 
     def command(self, valve_open: bool, ref: ReferenceSample | None) -> bool:
         """The open command the sequencer acts on: the reference's window, each edge

@@ -5,8 +5,11 @@ Directions: ``d = +1`` for an opening (toward the lower face), ``-1`` for a clos
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
 
 from emva_ros.core.actuator import Actuator
 from emva_ros.core.magnet import make_magnet
@@ -23,8 +26,9 @@ PAPER_LQR_GAIN = (5230.0, 6380.0, 874.2, 829.0)  # section 5, printed
 
 class Measurement(NamedTuple):
     """What a flight law acts on: the controller's estimate of the state (or the truth, as
-    an oracle) [m, m/s, A, Wb] and the estimated force on the armature the model does not
-    explain [N, downward +] (0 from the oracle)."""
+    an oracle) [m, m/s, A, Wb], the estimated force on the armature the model does not
+    explain [N, downward +] (0 from the oracle) and the measured supply voltage [V] (nan
+    where none is measured: the oracle; the model's supply is assumed)."""
 
     t: float
     x_a: float
@@ -36,6 +40,7 @@ class Measurement(NamedTuple):
     flux_upper: float
     flux_lower: float
     disturbance: float = 0.0
+    supply: float = math.nan
 
 
 def measure(plant: Plant) -> Measurement:
@@ -118,6 +123,9 @@ class ControllerSettings:
                                    'pid.bandwidth; or eq (28) in time with pid.kp/ki/kd')
     pid_bandwidth: float = setting(60.0, 'Hz', 1.0, 2000.0, name='pid.bandwidth',
                                    doc='PID design: crossover of the speed loop')
+    pid_integral: float = setting(0.25, '1', 0.0, 4.0, name='pid.integral',
+                                  doc='PID design: integral corner as a fraction of the '
+                                  'crossover (K_I = K_p x this x 2 pi pid.bandwidth)')
     pid_kp: float = setting(38020.0, 'N/m', 0.0, 1e8, name='pid.kp',
                             doc='PID (paper) proportional gain, eq (28), printed')
     pid_ki: float = setting(520.0, 'N/(m s)', 0.0, 1e12, name='pid.ki',
@@ -231,6 +239,8 @@ class FlightLaw:
         self.magnet = make_magnet(p.magnet)
         self.i_max = p.coil.supply_voltage / p.coil.resistance
         self.quick = False  # flying the quick plans (the sequencer sets it between flights)
+        # (direction, quick) -> supplies [V] and the lead's delay there [s] (laws.supply_map)
+        self.supply_maps: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray]] = {}
 
     def start(self, flight: Flight) -> None:
         """A new flight begins (reset law state)."""
@@ -247,6 +257,11 @@ class FlightLaw:
 
     def prepare(self) -> None:
         """Do any slow set-up now rather than in the first flight."""
+
+    def twin(self) -> 'FlightLaw':
+        """A law of these settings that has learned nothing, sharing this one's slow set-up
+        (to fly on a model without touching this one)."""
+        return type(self)(self.p, self.s, self.period)
 
     def demand(self, m: Measurement, flight: Flight) -> float:
         """Catching-coil current [A] >= 0."""

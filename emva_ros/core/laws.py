@@ -44,18 +44,19 @@ from emva_ros.core.plan import MOTION, SEATED_WINDOW, FlightPlan, Row, model_fli
 from emva_ros.core.reference import CYCLE_DEG, EngineSettings, FlightTimes
 
 
+SUPPLY_MAP = tuple(round(0.6 + 0.05 * k, 2) for k in range(13))  # supply / the model's: the
+#                                    supplies at which a law's leads are flown (supply_map)
 SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
 REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves them this
 #                                    rest between landing and release (the engine's default)
 
 
-@functools.lru_cache(maxsize=64)
-def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
-                    direction: int) -> FlightTimes:
-    """Fly the open loop once on the model: its motion, 50 % lift, landing and (a
-    closing) seat times [s] after the release command (the catch timeout where it does not
-    get there)."""
-    plant, ctl = model_flight(p, s, OpenLoopLaw(p, s, period), period, direction)
+def flown_times(p: PlantParams, s: ControllerSettings, law: FlightLaw, period: float,
+                direction: int) -> FlightTimes:
+    """Fly ``law`` once on the model ``p``: its motion, 50 % lift, landing and (a closing)
+    seat times [s] after the release command (the catch timeout where it does not get
+    there)."""
+    plant, ctl = model_flight(p, s, law, period, direction)
     geo = ValveGeometry(p)
     target = 'lower_pole' if direction > 0 else 'upper_pole'
     x0, motion, t50, seat = plant.y[0], None, None, math.nan
@@ -78,14 +79,60 @@ def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
     return FlightTimes(motion or end, t50 or end, end, seat)
 
 
+def supply_map(law: FlightLaw, direction: int, quick: bool = False
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """The supplies [V] of ``SUPPLY_MAP`` at which ``law`` (its ``quick`` or soft set)
+    can be flown on its model, and how much later [s] than at the model's supply its
+    flight in ``direction`` crosses 50 % lift there (a twin flown, so nothing is learned;
+    a supply too low for the law's currents is left out)."""
+    nominal = law.p.coil.supply_voltage
+    volts, leads = [], []
+    for scale in SUPPLY_MAP:
+        twin = law.twin()
+        twin.quick = quick
+        try:
+            model = law.p.replace(coil={'supply_voltage': scale * nominal})
+            leads.append(flown_times(model, law.s, twin, law.period, direction).lead)
+        except ValueError:  # the law's hold or catch current is more than it can drive
+            continue
+        volts.append(scale * nominal)
+    base = leads[volts.index(nominal)]
+    return np.array(volts), np.array(leads) - base
+
+
+@functools.lru_cache(maxsize=64)
+def plan_supply_map(p: PlantParams, s: ControllerSettings, period: float, direction: int,
+                    quick: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``supply_map`` of the plans' feed-forward, which every plan law shares (computed
+    once per parameter set, like the plans; the feedback laws' leads at 65-120 % supply
+    follow it within 0.03 ms on the paper's actuator)."""
+    law = FeedForwardLaw(p, s, period)
+    law.quick = quick
+    return supply_map(law, direction, quick)
+
+
+@functools.lru_cache(maxsize=64)
+def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
+                    direction: int) -> FlightTimes:
+    """The open loop's flight times on the model (``flown_times``), computed once."""
+    return flown_times(p, s, OpenLoopLaw(p, s, period), period, direction)
+
+
 class OpenLoopLaw(FlightLaw):
     """Uncontrolled baseline: a fixed catch current from ``catch_delay`` after release."""
 
     name = 'open_loop'
 
     def prepare(self) -> None:
-        """Fly both directions on the model once for the predicted leads."""
+        """Fly both directions on the model once for the predicted leads, and at the
+        supplies of the supply map."""
         self.flights = {d: open_loop_times(self.p, self.s, self.period, d) for d in (1, -1)}
+        self.supply_maps = {(d, False): supply_map(self, d) for d in (1, -1)}
+
+    def twin(self) -> 'OpenLoopLaw':
+        twin = OpenLoopLaw(self.p, self.s, self.period)
+        twin.flights = self.flights
+        return twin
 
     def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
         return self.flights[direction]
@@ -117,6 +164,14 @@ class PlanLaw(FlightLaw):
         for quick in ((False, True) if self.s.plan_quick_goal else (False,)):
             self.plan(+1, quick)
             self.plan(-1, quick)
+            for d in (1, -1):
+                self.supply_maps[(d, quick)] = plan_supply_map(self.p, self.s, self.period,
+                                                               d, quick)
+
+    def twin(self) -> 'PlanLaw':
+        twin = type(self)(self.p, self.s, self.period)
+        twin.plans = self.plans  # computed once per parameter set: shared
+        return twin
 
     def plan(self, direction: int, quick: bool | None = None) -> FlightPlan:
         """The plan for a direction, of the set flown now or the one asked for (computed
@@ -268,7 +323,7 @@ def pid_gains(p: PlantParams, s: ControllerSettings) -> tuple[float, float, floa
     mass = p.mechanics.m_a + p.mechanics.m_v
     w = 2.0 * math.pi * s.pid_bandwidth
     kp = mass * w
-    return kp, 0.25 * kp * w, kp * s.pid_tf
+    return kp, s.pid_integral * kp * w, kp * s.pid_tf
 
 
 class PidLaw(FeedbackLaw):

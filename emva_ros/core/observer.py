@@ -184,7 +184,7 @@ class Observer:
         if not np.all(np.isfinite(y[:6])):  # never hand a controller a non-finite estimate
             self._restart(r)
         return Measurement(t, y[XA], y[XV], y[VA], y[VV], r.current_upper, r.current_lower,
-                           y[LU], y[LL], self.force)
+                           y[LU], y[LL], self.force, r.supply)
 
     def _held(self, y: np.ndarray, reading: float) -> int:
         """-1 or +1 where the model's armature is pressed into the upper or lower face
