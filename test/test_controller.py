@@ -565,7 +565,7 @@ def test_a_sagging_supply_is_compensated_from_its_measurement(paper):
 
     from emva_ros.core.faults import Faults
     ctl = ValveController(paper, law='lqr')
-    volts, delays = ctl.law.supply_maps[(1, False)]
+    volts, delays, _ = ctl.law.supply_maps[(1, False)]
     nominal = paper.coil.supply_voltage
     assert delays[list(volts).index(nominal)] == 0.0
     assert all(a > b for a, b in zip(delays, delays[1:]))  # a lower supply flies later
@@ -583,3 +583,26 @@ def test_a_sagging_supply_is_compensated_from_its_measurement(paper):
         return errors[len(errors) // 2]
     assert openings(withheld=True) > 3.0
     assert abs(openings(withheld=False)) < 1.0
+
+
+def test_on_a_sagging_supply_the_plans_ramp_comes_sooner(paper):
+    """At 80 % supply the catching coil's flux rises more slowly than the plan's and the
+    armature arrives late and slow: PID through the sensors turns every opening back
+    short of the face with the plan's ramp where the model's supply put it. With the ramp
+    advanced by the supply map (flown on the model at the measured supply) every opening
+    lands."""
+    from emva_ros.core.faults import Faults
+    sm = ValveController(paper, law='pid').law.supply_maps[(1, False)]
+    sagged = float(sm.ramp_leads[list(sm.volts).index(0.8 * paper.coil.supply_voltage)])
+    assert sagged > 0.0 and sm.ramp_leads[-1] == 0.0  # none at or above the model's
+
+    def openings(schedule):
+        sim = bench(paper, 'pid', EngineSettings(rpm=3000.0),
+                    settings=ControllerSettings(plan_supply_schedule=schedule))
+        sim.plant.faults = Faults(supply_scale=0.8)
+        events = sim.run(cycles_duration(8, 3000.0)).events[4:]
+        return [e for e in events if e.kind == 'opening']
+    unscheduled, scheduled = openings(False), openings(True)
+    assert len(unscheduled) >= 3 and all(e.failure for e in unscheduled)
+    assert len(scheduled) >= 3 and not any(e.failure for e in scheduled)
+    assert max(e.landing_velocity for e in scheduled) < 0.3

@@ -207,15 +207,15 @@ class ValveController:
         """How much later [s] than at the model's supply the active law's flight crosses
         50 % lift at the measured supply: a sagging supply releases the holding coil and
         raises the catching coil's flux more slowly (eq 6). Interpolated in the law's
-        supply map (``laws.supply_map``: the law flown on its model at supplies from 60 to
-        120 %, by ``law.prepare``), as an engine ECU compensates its injectors' dead time
-        for the battery voltage."""
+        supply map (``laws.supply_map``: the law flown on its model at 60-120 % supply by
+        ``law.prepare``, a plan's ramp advanced there as it will be flown), as an engine
+        ECU compensates its injectors' dead time for the battery voltage."""
         law = self.law
         key = (direction, law.quick)
         if key not in law.supply_maps:
             law.supply_maps[key] = supply_map(law, direction, law.quick)
-        volts, delays = law.supply_maps[key]
-        return float(np.interp(self.supply, volts, delays))
+        sm = law.supply_maps[key]
+        return float(np.interp(self.supply, sm.volts, sm.delays))
 
     def command(self, valve_open: bool, ref: ReferenceSample | None) -> bool:
         """The open command the sequencer acts on: the reference's window, each edge

@@ -7,9 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, NamedTuple
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from emva_ros.core.actuator import Actuator
 from emva_ros.core.magnet import make_magnet
@@ -209,6 +207,9 @@ class ControllerSettings:
     catch_timeout: float = setting(0.0, 's', 0.0, 0.1,
                                    doc='flight time after which the catch is abandoned (0: '
                                    'the flight window)')
+    plan_supply_schedule: bool = setting(True, name='plan.supply_schedule',
+                                         doc='closed loop: advance the plans\' flux ramp on '
+                                         'a sagging measured supply (flown on the model)')
     blend_time: float = setting(1e-3, 's', 1e-5, 0.1, doc='bumpless blend after a law swap')
 
     def __post_init__(self) -> None:
@@ -239,8 +240,8 @@ class FlightLaw:
         self.magnet = make_magnet(p.magnet)
         self.i_max = p.coil.supply_voltage / p.coil.resistance
         self.quick = False  # flying the quick plans (the sequencer sets it between flights)
-        # (direction, quick) -> supplies [V] and the lead's delay there [s] (laws.supply_map)
-        self.supply_maps: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray]] = {}
+        # (direction, quick) -> the law's flights at other supplies (laws.SupplyMap)
+        self.supply_maps: dict[tuple[int, bool], Any] = {}
 
     def start(self, flight: Flight) -> None:
         """A new flight begins (reset law state)."""

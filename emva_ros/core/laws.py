@@ -30,7 +30,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import replace
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import control
 import numpy as np
@@ -40,12 +40,14 @@ from emva_ros.core.events import crossing
 from emva_ros.core.flight import (PAPER_LQR_GAIN, ControllerSettings, Flight,
                                   FlightLaw, Measurement, ValveGeometry, measure)
 from emva_ros.core.params import PlantParams
-from emva_ros.core.plan import MOTION, SEATED_WINDOW, FlightPlan, Row, model_flight
+from emva_ros.core.plan import (MOTION, SEATED_WINDOW, FlightPlan, Row, _flight,
+                                model_flight)
 from emva_ros.core.reference import CYCLE_DEG, EngineSettings, FlightTimes
 
 
-SUPPLY_MAP = tuple(round(0.6 + 0.05 * k, 2) for k in range(13))  # supply / the model's: the
-#                                    supplies at which a law's leads are flown (supply_map)
+SUPPLY_MAP = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2)  # supply / the model's, at which a law's
+#                                    flights are flown (supply_map; interpolated between)
+RAMP_LEADS = tuple(k * 1e-4 for k in range(11))  # s: the plans' ramp advances tried there
 SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
 REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves them this
 #                                    rest between landing and release (the engine's default)
@@ -79,30 +81,56 @@ def flown_times(p: PlantParams, s: ControllerSettings, law: FlightLaw, period: f
     return FlightTimes(motion or end, t50 or end, end, seat)
 
 
-def supply_map(law: FlightLaw, direction: int, quick: bool = False
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """The supplies [V] of ``SUPPLY_MAP`` at which ``law`` (its ``quick`` or soft set)
-    can be flown on its model, and how much later [s] than at the model's supply its
-    flight in ``direction`` crosses 50 % lift there (a twin flown, so nothing is learned;
-    a supply too low for the law's currents is left out)."""
+class SupplyMap(NamedTuple):
+    """A law's flights at other supplies than its model's (``supply_map``): the supplies
+    [V], how much later [s] than at the model's supply the flight crosses 50 % lift there,
+    and how much earlier [s] a plan's flux ramp comes there (0 for the open loop)."""
+
+    volts: np.ndarray
+    delays: np.ndarray
+    ramp_leads: np.ndarray
+
+
+def supply_map(law: FlightLaw, direction: int, quick: bool = False) -> SupplyMap:
+    """``law`` (its ``quick`` or soft set) flown on its model at the supplies of
+    ``SUPPLY_MAP`` it can fly at (a supply too low for its currents is left out), as a
+    twin, so nothing is learned. A plan law's flux ramp is advanced where the supply is
+    below the model's: on a sagging supply the catching coil's flux rises more slowly than
+    the plan's, the armature arrives later and slower, and the capture flux must come
+    sooner. The advance (0 to ``RAMP_LEADS``' largest) is chosen as the plan itself
+    (``plan._plan``): the earliest landing at or below the plan's goal, else the softest."""
     nominal = law.p.coil.supply_voltage
-    volts, leads = [], []
+    goal = law.s.plan_quick_goal if quick else law.s.plan_landing_goal
+    volts, leads, ramps = [], [], []
     for scale in SUPPLY_MAP:
-        twin = law.twin()
-        twin.quick = quick
+        model = law.p.replace(coil={'supply_voltage': scale * nominal})
+
+        def twin(ramp_lead: float) -> FlightLaw:
+            t = law.twin()
+            t.quick = quick
+            if isinstance(t, PlanLaw):
+                t.forced_ramp_lead = ramp_lead
+            return t
         try:
-            model = law.p.replace(coil={'supply_voltage': scale * nominal})
-            leads.append(flown_times(model, law.s, twin, law.period, direction).lead)
+            ramp = 0.0
+            if (isinstance(law, PlanLaw) and scale < 1.0 and law.s.plan_supply_schedule
+                    and not law.plan(direction, quick).seated):
+                flown = [(_flight(model, direction, law.s, law.period, twin(r)), r)
+                         for r in RAMP_LEADS]
+                ramp = min((f.time if f.landing <= goal else math.inf, f.landing, r)
+                           for f, r in flown)[2]
+            leads.append(flown_times(model, law.s, twin(ramp), law.period, direction).lead)
         except ValueError:  # the law's hold or catch current is more than it can drive
             continue
         volts.append(scale * nominal)
+        ramps.append(ramp)
     base = leads[volts.index(nominal)]
-    return np.array(volts), np.array(leads) - base
+    return SupplyMap(np.array(volts), np.array(leads) - base, np.array(ramps))
 
 
 @functools.lru_cache(maxsize=64)
 def plan_supply_map(p: PlantParams, s: ControllerSettings, period: float, direction: int,
-                    quick: bool) -> tuple[np.ndarray, np.ndarray]:
+                    quick: bool) -> SupplyMap:
     """``supply_map`` of the plans' feed-forward, which every plan law shares (computed
     once per parameter set, like the plans; the feedback laws' leads at 65-120 % supply
     follow it within 0.03 ms on the paper's actuator)."""
@@ -156,6 +184,7 @@ class PlanLaw(FlightLaw):
         super().__init__(p, s, period)
         self.plans: dict[tuple[int, bool], FlightPlan] = {}
         self.x50 = self.model.x_at_lift(0.5)  # armature position of the model's 50 % lift
+        self.forced_ramp_lead: float | None = None  # a twin flown by supply_map: this one
         self._choice: tuple[tuple[float, float, float], bool] | None = None
 
     def prepare(self) -> None:
@@ -206,6 +235,18 @@ class PlanLaw(FlightLaw):
     def start(self, flight: Flight) -> None:
         self.x_start: float | None = None
         self.joined = False
+        self.ramp_lead: float | None = None  # s: from the supply measured at the release
+
+    def supply_ramp_lead(self, direction: int, supply: float) -> float:
+        """How much earlier [s] the plan's flux ramp comes at the measured ``supply`` [V]
+        (``supply_map``; 0 where none is measured)."""
+        if self.forced_ramp_lead is not None:
+            return self.forced_ramp_lead
+        key = (direction, self.quick)
+        if not supply > 0.0 or key not in self.supply_maps:
+            return 0.0
+        sm = self.supply_maps[key]
+        return float(np.interp(supply, sm.volts, sm.ramp_leads))
 
     def join(self, flight: Flight) -> None:
         self.start(flight)
@@ -216,6 +257,8 @@ class PlanLaw(FlightLaw):
         gap = max(self.model.half - d * m.x_a, 0.0)
         if self.x_start is None:
             self.x_start = m.x_a
+        if self.ramp_lead is None:
+            self.ramp_lead = self.supply_ramp_lead(d, m.supply)
         if flight.shift is None:
             if self.joined:  # taken over in flight: where on the plan the armature is
                 flight.shift = (m.t - flight.t0) - plan.time_at(m.x_a)
@@ -231,7 +274,7 @@ class PlanLaw(FlightLaw):
                 and d * (m.x_a - plan.seat_x) >= 0.0):  # passing the plan's seat
             flight.seat_tau, flight.seat_speed = flight.tau(m.t), d * m.v_a
         flight.landing = d * m.v_a
-        pull = self.magnet.current_and_force(plan.flux_at(tau), gap)[1]
+        pull = self.magnet.current_and_force(plan.flux_at(tau + self.ramp_lead), gap)[1]
         return self.current_for(pull + self.correction(m, row, flight, tau), gap)
 
     def correction(self, m: Measurement, row: Row, flight: Flight, tau: float) -> float:
