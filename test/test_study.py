@@ -268,6 +268,18 @@ def test_results_of_another_study_are_not_mixed_in(tmp_path):
     assert done.returncode == 2 and 'holds results of another study' in done.stderr
 
 
+def test_results_of_other_code_are_not_resumed(tmp_path, monkeypatch):
+    """A folder of this study run by other sources or configuration is refused (its
+    points would mix two versions of the bench); the same code resumes it."""
+    from emva_ros.study import runner
+    folder, study = tmp_path / 'out', parse_study(SMALL)
+    Journal(folder).open_for(study)
+    Journal(folder).open_for(study)  # the same code: resumable
+    monkeypatch.setattr(runner, 'code_digest', lambda s: '0123456789abcdef')
+    with pytest.raises(runner.StudyMismatch, match='other code or configuration'):
+        Journal(folder).open_for(study)
+
+
 def test_mode_nodes_runs_the_ros_bench_and_scores_it_like_offline(tmp_path):
     """Each point a bench process in a ROS domain of its own (loopback); a controller
     parameter reaches its node. The open loop does not read the sensors, so both modes

@@ -9,6 +9,7 @@ in point order.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from emva_ros.core.params import resolve_config
 from emva_ros.study.point import run_point
 from emva_ros.study.spec import Study
 
@@ -30,6 +32,21 @@ class StudyMismatch(ValueError):
     """The output folder holds results of a different study."""
 
 
+def code_digest(study: Study) -> str:
+    """A hash of what else determines a study's results: the emva_ros package's sources
+    and the configuration files beside its base (the bench settings, the actuator
+    designs; not the other studies)."""
+    import emva_ros
+    h = hashlib.sha256()
+    package = Path(emva_ros.__file__).parent
+    files = sorted(package.rglob('*.py')) + sorted(resolve_config(study.base).parent
+                                                   .glob('*.yaml'))
+    for path in files:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 @dataclass
 class Journal:
     """``points.jsonl`` of a study folder: one JSON object per finished point."""
@@ -41,17 +58,25 @@ class Journal:
         return self.folder / JOURNAL
 
     def open_for(self, study: Study) -> None:
-        """Make the folder; refuse one that holds another study's results."""
+        """Make the folder; refuse one that holds another study's results, or this
+        study's run by other code or configuration (``code_digest``): resumed, its points
+        would mix two versions of the bench."""
         self.folder.mkdir(parents=True, exist_ok=True)
         info = self.folder / STUDY_INFO
         mine = {'study': study.name, 'source': study.source,
-                'fingerprint': study.fingerprint(), 'points': study.size()}
+                'fingerprint': study.fingerprint(), 'points': study.size(),
+                'code': code_digest(study)}
         if info.exists():
             theirs = json.loads(info.read_text())
             if theirs.get('fingerprint') != mine['fingerprint']:
                 raise StudyMismatch(
                     f'{self.folder}: holds results of another study ({theirs.get("source")}, '
                     f'fingerprint {theirs.get("fingerprint")}); choose another --out')
+            if theirs.get('code') != mine['code']:
+                raise StudyMismatch(
+                    f'{self.folder}: holds results of this study run by other code or '
+                    f'configuration (emva_ros sources and config files digest '
+                    f'{theirs.get("code")}, now {mine["code"]}); choose another --out')
         else:
             info.write_text(json.dumps(mine, indent=2))
 
