@@ -81,6 +81,17 @@ def test_points_are_the_grid_times_the_draws_and_reproducible():
     assert pid == lqr and len(set(pid)) == 10
     assert parse_study(SMALL).points() == points  # same file and seed: same points
     assert parse_study({**SMALL, 'seed': 4}).points() != points
+    # paired across a controller's gains and sensing too, not across the plant's inputs
+    by = {'pid.bandwidth': [40.0, 60.0], 'sensing': ['sensors', 'oracle']}
+    for name, values in by.items():
+        grid = parse_study({**SMALL, 'grid': {**SMALL['grid'], name: values}}).points()
+        a, b = ([p['plant.loads.disturbance_force'] for p in grid if p[name] == v]
+                for v in values)
+        assert a == b and len(set(a)) == 10
+    grid = parse_study({**SMALL, 'grid': {**SMALL['grid'], 'rpm': [3000.0, 6000.0]}}).points()
+    slow, fast = ([p['plant.loads.disturbance_force'] for p in grid if p['rpm'] == r]
+                  for r in (3000.0, 6000.0))
+    assert slow != fast
 
 
 def test_shipped_studies_load():

@@ -69,6 +69,11 @@ BENCH_SPECS = {s.name: s for s in (
          'actuator on the stand (its faults and sensors stay unknown)'),
     spec_of(RigSettings, 'actuator_seed'),
 )}
+# what the controller is, knows and reads (not what it flies on): the random draws are
+# paired across these (``Study.points``)
+CONTROLLER_SIDE = frozenset(('controller', 'sensing', 'model',
+                             *(x.name for cls in (ControllerSettings, ObserverSettings)
+                               for x in specs(cls))))
 STAT = ('median', 'p95', 'max')
 FIGURES = tuple(  # per point; landing/seating in m/s, transition in ms, timing in deg
     [f'{k}_{s}_{u}' for k, u in (('landing', 'm_s'), ('seating', 'm_s'),
@@ -143,14 +148,16 @@ class Study:
 
     def points(self) -> list[dict[str, Any]]:
         """Every point's inputs, in a fixed order. The random draws depend only on the
-        study seed, the point's inputs other than the controller, and its sample: a rerun
-        or another cluster draws the same, and every law meets the same draws (a paired
-        comparison: the same actuator gets the same force whichever law flies it)."""
+        study seed, the point's inputs other than the controller's (``CONTROLLER_SIDE``:
+        its law, settings, observer, sensing and model), and its sample: a rerun or
+        another cluster draws the same, and every controller meets the same draws (a
+        paired comparison: the same actuator gets the same force whichever law, or gain,
+        flies it)."""
         out = []
         combos = itertools.product(*self.grid.values()) if self.grid else [()]
-        paired: dict[tuple[Any, ...], int] = {}  # the inputs but the controller -> key
+        paired: dict[tuple[Any, ...], int] = {}  # the inputs but the controller's -> key
         for combo in combos:
-            others = tuple(v for k, v in zip(self.grid, combo) if k != 'controller')
+            others = tuple(v for k, v in zip(self.grid, combo) if k not in CONTROLLER_SIDE)
             key = paired.setdefault(others, len(paired))
             for sample in range(self.samples):
                 index = len(out)
