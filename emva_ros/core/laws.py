@@ -47,7 +47,7 @@ from emva_ros.core.reference import CYCLE_DEG, EngineSettings, FlightTimes
 
 SUPPLY_MAP = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2)  # supply / the model's, at which a law's
 #                                    flights are flown (supply_map; interpolated between)
-RAMP_LEADS = tuple(k * 1e-4 for k in range(11))  # s: the plans' ramp advances tried there
+RAMP_LEADS = (0.0, 1e-4, 2e-4, 3e-4, 5e-4, 8e-4)  # s: the plans' ramp advances tried there
 SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
 REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves them this
 #                                    rest between landing and release (the engine's default)
