@@ -102,15 +102,15 @@ def supply_map(law: FlightLaw, direction: int, quick: bool = False) -> SupplyMap
     nominal = law.p.coil.supply_voltage
     goal = law.s.plan_quick_goal if quick else law.s.plan_landing_goal
     volts, leads, ramps = [], [], []
+
+    def twin(ramp_lead: float) -> FlightLaw:
+        t = law.twin()
+        t.quick = quick
+        if isinstance(t, PlanLaw):
+            t.forced_ramp_lead = ramp_lead
+        return t
     for scale in SUPPLY_MAP:
         model = law.p.replace(coil={'supply_voltage': scale * nominal})
-
-        def twin(ramp_lead: float) -> FlightLaw:
-            t = law.twin()
-            t.quick = quick
-            if isinstance(t, PlanLaw):
-                t.forced_ramp_lead = ramp_lead
-            return t
         try:
             ramp = 0.0
             if (isinstance(law, PlanLaw) and scale < 1.0 and law.s.plan_supply_schedule
@@ -132,7 +132,7 @@ def supply_map(law: FlightLaw, direction: int, quick: bool = False) -> SupplyMap
 def plan_supply_map(p: PlantParams, s: ControllerSettings, period: float, direction: int,
                     quick: bool) -> SupplyMap:
     """``supply_map`` of the plans' feed-forward, which every plan law shares (computed
-    once per parameter set, like the plans; the feedback laws' leads at 65-120 % supply
+    once per parameter set, like the plans; the feedback laws' leads at 70-120 % supply
     follow it within 0.03 ms on the paper's actuator)."""
     law = FeedForwardLaw(p, s, period)
     law.quick = quick
