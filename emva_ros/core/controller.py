@@ -32,7 +32,7 @@ from emva_ros.core.actuator import describe
 from emva_ros.core.flight import (PAPER_LQR_GAIN, PAPER_PID_GAIN, ControllerSettings, Flight,
                                   Measurement, ValveGeometry, measure)
 from emva_ros.core.events import TURN_BACK
-from emva_ros.core.laws import LAW_CLASSES, FlightLaw, supply_map
+from emva_ros.core.laws import LAW_CLASSES, FlightLaw, law_supply_map
 from emva_ros.core.magnet import make_magnet
 from emva_ros.core.params import PlantParams
 from emva_ros.core.reference import (CYCLE_DEG, EngineSettings, ReferenceSample, in_window,
@@ -207,14 +207,10 @@ class ValveController:
         """How much later [s] than at the model's supply the active law's flight crosses
         50 % lift at the measured supply: a sagging supply releases the holding coil and
         raises the catching coil's flux more slowly (eq 6). Interpolated in the law's
-        supply map (``laws.supply_map``: the law flown on its model at 60-120 % supply by
-        ``law.prepare``, a plan's ramp advanced there as it will be flown), as an engine
+        supply map (``laws.law_supply_map``: the law flown on its model at 60-120 % supply
+        by ``law.prepare``, a plan's ramp advanced there as it will be flown), as an engine
         ECU compensates its injectors' dead time for the battery voltage."""
-        law = self.law
-        key = (direction, law.quick)
-        if key not in law.supply_maps:
-            law.supply_maps[key] = supply_map(law, direction, law.quick)
-        sm = law.supply_maps[key]
+        sm = law_supply_map(self.law, direction, self.law.quick)
         return float(np.interp(self.supply, sm.volts, sm.delays))
 
     def command(self, valve_open: bool, ref: ReferenceSample | None) -> bool:

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
 
 from emva_ros.core.actuator import Actuator
 from emva_ros.core.magnet import make_magnet
@@ -39,6 +41,17 @@ class Measurement(NamedTuple):
     flux_lower: float
     disturbance: float = 0.0
     supply: float = math.nan
+
+
+class SupplyMap(NamedTuple):
+    """A law's flights at other supplies than its model's (``laws.supply_map``): the
+    supplies [V], how much later [s] than at the model's supply the flight crosses 50 %
+    lift there, and how much earlier [s] a plan's flux ramp comes there (0 for the open
+    loop)."""
+
+    volts: np.ndarray
+    delays: np.ndarray
+    ramp_leads: np.ndarray
 
 
 def measure(plant: Plant) -> Measurement:
@@ -240,8 +253,8 @@ class FlightLaw:
         self.magnet = make_magnet(p.magnet)
         self.i_max = p.coil.supply_voltage / p.coil.resistance
         self.quick = False  # flying the quick plans (the sequencer sets it between flights)
-        # (direction, quick) -> the law's flights at other supplies (laws.SupplyMap)
-        self.supply_maps: dict[tuple[int, bool], Any] = {}
+        # (direction, quick) -> the law's flights at other supplies (laws.law_supply_map)
+        self.supply_maps: dict[tuple[int, bool], SupplyMap] = {}
 
     def start(self, flight: Flight) -> None:
         """A new flight begins (reset law state)."""

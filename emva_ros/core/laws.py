@@ -30,7 +30,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import replace
-from typing import NamedTuple, Sequence
+from typing import Sequence
 
 import control
 import numpy as np
@@ -38,7 +38,8 @@ import numpy as np
 from emva_ros.core import linear
 from emva_ros.core.events import crossing
 from emva_ros.core.flight import (PAPER_LQR_GAIN, ControllerSettings, Flight,
-                                  FlightLaw, Measurement, ValveGeometry, measure)
+                                  FlightLaw, Measurement, SupplyMap, ValveGeometry,
+                                  measure)
 from emva_ros.core.params import PlantParams
 from emva_ros.core.plan import (MOTION, SEATED_WINDOW, FlightPlan, Row, _flight,
                                 model_flight)
@@ -79,16 +80,6 @@ def flown_times(p: PlantParams, s: ControllerSettings, law: FlightLaw, period: f
             return FlightTimes(motion or t, t50 or t, t, seat)
     end = s.catch_timeout
     return FlightTimes(motion or end, t50 or end, end, seat)
-
-
-class SupplyMap(NamedTuple):
-    """A law's flights at other supplies than its model's (``supply_map``): the supplies
-    [V], how much later [s] than at the model's supply the flight crosses 50 % lift there,
-    and how much earlier [s] a plan's flux ramp comes there (0 for the open loop)."""
-
-    volts: np.ndarray
-    delays: np.ndarray
-    ramp_leads: np.ndarray
 
 
 def supply_map(law: FlightLaw, direction: int, quick: bool = False) -> SupplyMap:
@@ -139,6 +130,17 @@ def plan_supply_map(p: PlantParams, s: ControllerSettings, period: float, direct
     return supply_map(law, direction, quick)
 
 
+def law_supply_map(law: FlightLaw, direction: int, quick: bool = False) -> SupplyMap:
+    """The supply map ``law`` flies by, kept in ``law.supply_maps``: a plan law's is its
+    plans' shared one (``plan_supply_map``), any other law's its own (``supply_map``)."""
+    key = (direction, quick)
+    if key not in law.supply_maps:
+        law.supply_maps[key] = (
+            plan_supply_map(law.p, law.s, law.period, direction, quick)
+            if isinstance(law, PlanLaw) else supply_map(law, direction, quick))
+    return law.supply_maps[key]
+
+
 @functools.lru_cache(maxsize=64)
 def open_loop_times(p: PlantParams, s: ControllerSettings, period: float,
                     direction: int) -> FlightTimes:
@@ -155,7 +157,8 @@ class OpenLoopLaw(FlightLaw):
         """Fly both directions on the model once for the predicted leads, and at the
         supplies of the supply map."""
         self.flights = {d: open_loop_times(self.p, self.s, self.period, d) for d in (1, -1)}
-        self.supply_maps = {(d, False): supply_map(self, d) for d in (1, -1)}
+        for d in (1, -1):
+            law_supply_map(self, d)
 
     def twin(self) -> 'OpenLoopLaw':
         twin = OpenLoopLaw(self.p, self.s, self.period)
@@ -194,8 +197,7 @@ class PlanLaw(FlightLaw):
             self.plan(+1, quick)
             self.plan(-1, quick)
             for d in (1, -1):
-                self.supply_maps[(d, quick)] = plan_supply_map(self.p, self.s, self.period,
-                                                               d, quick)
+                law_supply_map(self, d, quick)
 
     def twin(self) -> 'PlanLaw':
         twin = type(self)(self.p, self.s, self.period)

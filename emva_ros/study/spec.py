@@ -174,7 +174,7 @@ class Study:
                 'external': list(self.external),
                 'warmup': self.warmup_cycles, 'seed': self.seed, 'grid': self.grid,
                 'random': self.random, 'samples': self.samples, 'fixed': self.fixed}
-        if self.random:  # the draws paired across laws (a folder of unpaired ones differs)
+        if self.random:  # the draws paired across controllers (unpaired folders differ)
             what['draws'] = 'paired'
         return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
 
