@@ -370,9 +370,11 @@ def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
     done = bench.plant.stop_at_cycle(40)
     spin_until(bench.executor, lambda: bench.cycle() >= 1.0, timeout=60, what='cycle 1')
     hold = ctl_node.ctl.settings.hold_current
-    t0 = time.monotonic()
     result = ctl_node.set_parameters([Parameter('hold_current', value=hold * 1.1)])[0]
-    assert result.successful and time.monotonic() - t0 < 0.5  # not the re-plan's time
+    # the set returned before the re-plan: it is pending, the old value still in effect
+    # (the loop puts it in effect at a period; nothing spins here, so no race)
+    assert result.successful and ctl_node.pending_changes() == 1
+    assert ctl_node.ctl.settings.hold_current == hold
     steps0 = bench.plant.gate.steps
     spin_until(bench.executor, lambda: any(e['kind'] == 'applied' for e in events),
                timeout=60, what='the new plan in effect')

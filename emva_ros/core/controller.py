@@ -47,6 +47,14 @@ LAWS = tuple(LAW_CLASSES)
 MODELS = ('nominal', 'oracle')  # the laws' model: the design's nominal actuator, or the truth
 SHIFT_DEADBAND = 2.0  # control periods: a smaller release shift is a settled hold's noise
 SUPPLY_TIME = 1e-3  # s: the measured supply's low-pass (its noise, not its sag)
+# m: an armature that came within CONTACT_BAND of its face and then moved REBOUND farther
+# from it has hit the face and bounced: the catch is made. The band is about one control
+# period of a 0.23 m/s approach (a contact between two samples is seen on one side of it);
+# the rebound is three times the position sensor's noise (3 um), so an estimate's jitter on
+# the way in is not one. A strict gap < 0 can miss every contact of a bouncing landing, and
+# the next release then waited for the timeout (2 ms, 75 deg late at 6000 rpm on the true
+# state).
+CONTACT_BAND, REBOUND = 2.5e-5, 1e-5
 CONTROLLER_TYPE = Spec('controller_type', 'pid', choices=LAWS, doc='flight law')
 
 
@@ -177,21 +185,28 @@ class ValveController:
         return timing_problem(engine, self.actuator, rpm, opening=self.law.times(1, quick),
                               closing=self.law.times(-1, quick))
 
-    def lead_deg(self, direction: int, rpm: float) -> float:
-        """Crank degrees by which a transition is released before its requested angle:
-        the law's predicted lead, corrected by the release's delay from the present
-        holding flux (``release_shift``) and by the measured supply (``supply_delay``)."""
-        lead = (self.law.lead(direction) + self.supply_delay(direction)
+    def lead(self, direction: int) -> float:
+        """Time [s] from a transition's release to its 50 % lift, as predicted now: the
+        law's lead, corrected by the release's delay from the present holding flux
+        (``release_shift``) and by the measured supply (``supply_delay``)."""
+        return (self.law.lead(direction) + self.supply_delay(direction)
                 + self.release_shift(direction))
-        return 6.0 * rpm * (lead + 0.5 * self.period)
+
+    def lead_deg(self, direction: int, rpm: float) -> float:
+        """Crank degrees by which a transition is released before its requested angle
+        (``lead``, centred in the control period that releases it)."""
+        return 6.0 * rpm * (self.lead(direction) + 0.5 * self.period)
 
     def release_shift(self, direction: int) -> float:
         """How much later [s] than from a settled hold the armature starts to move if
         released now: the holding coil's estimated flux is above or below the settled
         hold flux, and the release drives it down at -(V + R i_hold) (eq 6, V the measured
         supply). Negative (sooner) right after a landing, while the catch flux is still
-        below the hold flux; never more than the law's motion time sooner; 0 within
-        ``SHIFT_DEADBAND`` periods (a settled hold's estimate noise)."""
+        below the hold flux; never more than the law's motion time sooner; 0 within half
+        of ``SHIFT_DEADBAND`` periods (a settled hold's estimate noise), tapered to the
+        full shift at ``SHIFT_DEADBAND``: a step there would move the release by the
+        deadband at once while the catch flux rises toward the hold (0.2 ms at 6000 rpm,
+        where a closing is released 0.2-0.6 ms after the opening's landing)."""
         if self.holding_flux is None:
             return 0.0
         c, hold = self.p.coil, self.settings.hold_current
@@ -199,8 +214,9 @@ class ValveController:
             self._hold_flux = (hold, self.magnet.flux(hold + self.p.magnet.pm_bias_current,
                                                       0.0))
         shift = (self.holding_flux - self._hold_flux[1]) / (self.supply + c.resistance * hold)
-        if abs(shift) < SHIFT_DEADBAND * self.period:
-            return 0.0
+        band = SHIFT_DEADBAND * self.period
+        if abs(shift) < band:
+            shift *= max(2.0 * abs(shift) / band - 1.0, 0.0)
         return max(shift, -self.law.times(direction).motion)
 
     def supply_delay(self, direction: int) -> float:
@@ -242,7 +258,8 @@ class ValveController:
         elif self.flight is not None:
             f = self.flight
             gap = self.half - m.x_a if f.direction > 0 else m.x_a + self.half
-            captured = gap < self.law.capture_gap()
+            bounced = f.least_gap < CONTACT_BAND and gap > f.least_gap + REBOUND
+            captured = gap < self.law.capture_gap() or bounced
             if gap < f.least_gap:
                 f.least_gap = gap
             elif gap > f.least_gap + TURN_BACK and f.least_gap < self.half:
@@ -265,7 +282,7 @@ class ValveController:
             t_event = m.t + ahead / (6.0 * max(ref.rpm, 1e-9))
         flight = Flight(m.t, direction, t_event)
         flight.on_time = t_event is not None and \
-            t_event - m.t >= self.law.lead(direction) - 1.5 * self.period
+            t_event - m.t >= self.lead(direction) - 1.5 * self.period
         self.phase, self.flight = phase, flight
         self.law.start(self.flight)
 
