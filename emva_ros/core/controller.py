@@ -280,7 +280,7 @@ class ValveController:
             target = ref.open_deg if direction > 0 else ref.close_deg
             ahead = (target - ref.crank_deg + 0.5 * CYCLE_DEG) % CYCLE_DEG - 0.5 * CYCLE_DEG
             t_event = m.t + ahead / (6.0 * max(ref.rpm, 1e-9))
-        flight = Flight(m.t, direction, t_event)
+        flight = Flight(m.t, direction, t_event, supply=self.supply)
         flight.on_time = t_event is not None and \
             t_event - m.t >= self.lead(direction) - 1.5 * self.period
         self.phase, self.flight = phase, flight

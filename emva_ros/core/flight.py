@@ -80,6 +80,7 @@ class Flight:
     #                            mid-stroke (TURN_BACK; not a rebound at the release)
     seat_tau: float | None = None  # a seated closing: plan time [s] and estimated speed
     seat_speed: float | None = None  # [m/s] where the armature passed the plan's seat
+    supply: float = float('nan')  # the sequencer's (low-passed) supply at the release [V]
 
     def tau(self, t: float) -> float:
         """Time into the plan [s]: since the release, less the shift found when the

@@ -237,7 +237,7 @@ class PlanLaw(FlightLaw):
     def start(self, flight: Flight) -> None:
         self.x_start: float | None = None
         self.joined = False
-        self.ramp_lead: float | None = None  # s: from the supply measured at the release
+        self.ramp_lead: float | None = None  # s: from the flight's supply at the release
 
     def supply_ramp_lead(self, direction: int, supply: float) -> float:
         """How much earlier [s] the plan's flux ramp comes at the measured ``supply`` [V]
@@ -260,7 +260,7 @@ class PlanLaw(FlightLaw):
         if self.x_start is None:
             self.x_start = m.x_a
         if self.ramp_lead is None:
-            self.ramp_lead = self.supply_ramp_lead(d, m.supply)
+            self.ramp_lead = self.supply_ramp_lead(d, flight.supply)
         if flight.shift is None:
             if self.joined:  # taken over in flight: where on the plan the armature is
                 flight.shift = (m.t - flight.t0) - plan.time_at(m.x_a)
