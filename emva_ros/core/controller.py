@@ -47,14 +47,16 @@ LAWS = tuple(LAW_CLASSES)
 MODELS = ('nominal', 'oracle')  # the laws' model: the design's nominal actuator, or the truth
 SHIFT_DEADBAND = 2.0  # control periods: a smaller release shift is a settled hold's noise
 SUPPLY_TIME = 1e-3  # s: the measured supply's low-pass (its noise, not its sag)
-# m: an armature that came within CONTACT_BAND of its face and then moved REBOUND farther
-# from it has hit the face and bounced: the catch is made. The band is about one control
-# period of a 0.23 m/s approach (a contact between two samples is seen on one side of it);
-# the rebound is three times the position sensor's noise (3 um), so an estimate's jitter on
-# the way in is not one. A strict gap < 0 can miss every contact of a bouncing landing, and
-# the next release then waited for the timeout (2 ms, 75 deg late at 6000 rpm on the true
-# state).
-CONTACT_BAND, REBOUND = 2.5e-5, 1e-5
+# m: a flight whose armature has come this close to its face when the other transition
+# is due has landed (perhaps bouncing): the catch is made and the next release goes on
+# time. A strict gap < 0 can miss every contact of a bouncing landing (at 6000 rpm on the
+# true state the closest samples were 1-6 um off the face), and the release then waited
+# for the flight's timeout: 2 ms, 75 deg late. Only a due release ends a flight this way:
+# near its face an estimate can be wrong (on a drawn actuator one turned back 18 um from
+# the model's face while the true armature was 0.21 mm short, still in the air), and
+# handing such a flight to the hold early would lose its catch. About one control period
+# of a 0.23 m/s approach.
+CONTACT_BAND = 2.5e-5
 CONTROLLER_TYPE = Spec('controller_type', 'pid', choices=LAWS, doc='flight law')
 
 
@@ -202,11 +204,9 @@ class ValveController:
         released now: the holding coil's estimated flux is above or below the settled
         hold flux, and the release drives it down at -(V + R i_hold) (eq 6, V the measured
         supply). Negative (sooner) right after a landing, while the catch flux is still
-        below the hold flux; never more than the law's motion time sooner; 0 within half
-        of ``SHIFT_DEADBAND`` periods (a settled hold's estimate noise), tapered to the
-        full shift at ``SHIFT_DEADBAND``: a step there would move the release by the
-        deadband at once while the catch flux rises toward the hold (0.2 ms at 6000 rpm,
-        where a closing is released 0.2-0.6 ms after the opening's landing)."""
+        below the hold flux; never more than the law's motion time sooner; 0 within
+        ``SHIFT_DEADBAND`` periods (a settled hold's estimate noise, and on an actuator
+        unlike the model a hold flux unlike the model's)."""
         if self.holding_flux is None:
             return 0.0
         c, hold = self.p.coil, self.settings.hold_current
@@ -214,9 +214,8 @@ class ValveController:
             self._hold_flux = (hold, self.magnet.flux(hold + self.p.magnet.pm_bias_current,
                                                       0.0))
         shift = (self.holding_flux - self._hold_flux[1]) / (self.supply + c.resistance * hold)
-        band = SHIFT_DEADBAND * self.period
-        if abs(shift) < band:
-            shift *= max(2.0 * abs(shift) / band - 1.0, 0.0)
+        if abs(shift) < SHIFT_DEADBAND * self.period:
+            return 0.0
         return max(shift, -self.law.times(direction).motion)
 
     def supply_delay(self, direction: int) -> float:
@@ -251,27 +250,33 @@ class ValveController:
 
     def _advance_phase(self, m: Measurement, valve_open: bool,
                        ref: ReferenceSample | None) -> None:
+        if self.flight is not None:
+            self._fly(m, valve_open)
         if self.phase == 'closed' and valve_open:
             self._start(m, +1, 'opening', ref)
         elif self.phase == 'open' and not valve_open:
             self._start(m, -1, 'closing', ref)
-        elif self.flight is not None:
-            f = self.flight
-            gap = self.half - m.x_a if f.direction > 0 else m.x_a + self.half
-            bounced = f.least_gap < CONTACT_BAND and gap > f.least_gap + REBOUND
-            captured = gap < self.law.capture_gap() or bounced
-            if gap < f.least_gap:
-                f.least_gap = gap
-            elif gap > f.least_gap + TURN_BACK and f.least_gap < self.half:
-                # fell back on its way in, past mid-stroke (a release from a fresh landing
-                # starts on a bouncing armature: a rebound there is not a stall)
-                f.turned_back = True
-            if captured or m.t - f.t0 > self.law.timeout(f.direction):
-                f.captured = captured
-                self.phase = 'open' if f.direction > 0 else 'closed'
-                self.flight, self.blend, self.last_demand = None, None, 0.0
-                self.law.finish(f)
-                self.finished.append((self.law.name, f))
+
+    def _fly(self, m: Measurement, valve_open: bool) -> None:
+        """Follow the flight in progress; end it at its face (captured: at contact, or
+        within ``CONTACT_BAND`` when the other transition is due) or at its timeout."""
+        f = self.flight
+        assert f is not None
+        gap = self.half - m.x_a if f.direction > 0 else m.x_a + self.half
+        due = valve_open != (f.direction > 0)
+        captured = gap < self.law.capture_gap() or (due and f.least_gap < CONTACT_BAND)
+        if gap < f.least_gap:
+            f.least_gap = gap
+        elif gap > f.least_gap + TURN_BACK and f.least_gap < self.half:
+            # fell back on its way in, past mid-stroke (a release from a fresh landing
+            # starts on a bouncing armature: a rebound there is not a stall)
+            f.turned_back = True
+        if captured or m.t - f.t0 > self.law.timeout(f.direction):
+            f.captured = captured
+            self.phase = 'open' if f.direction > 0 else 'closed'
+            self.flight, self.blend, self.last_demand = None, None, 0.0
+            self.law.finish(f)
+            self.finished.append((self.law.name, f))
 
     def _start(self, m: Measurement, direction: int, phase: str,
                ref: ReferenceSample | None) -> None:
