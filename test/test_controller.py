@@ -1,6 +1,7 @@
 """Controllers in the core: swaps, refusals, the flight plan (issue 2)."""
 
 import re
+from dataclasses import replace
 
 import pytest
 
@@ -227,8 +228,9 @@ def test_the_timing_check_uses_the_laws_own_flights(paper):
 def test_the_default_timing_fits_every_laws_flights_up_to_5000_rpm(paper, law):
     """The closing's retard above 3000 rpm (close_retard, 256 deg at 5000) makes room for
     the flights each law plans up to 5000 rpm (without it the plan laws do not fit from
-    about 4600); at 6000 rpm (269 deg) the open loop and the free flight fit, the plans'
-    quick opening (7.6 ms to its landing) does not, and the check says so."""
+    about 5100); at 6000 rpm (269 deg) the open loop and the free flight fit, the plans'
+    quick flights (the opening 6.8 ms to its landing) miss by a degree, and the check
+    says so."""
     from emva_ros.core.actuator import describe
     from emva_ros.core.reference import EngineSettings, for_actuator, timing_problem
     engine = for_actuator(EngineSettings(), describe(paper))
@@ -238,7 +240,7 @@ def test_the_default_timing_fits_every_laws_flights_up_to_5000_rpm(paper, law):
         assert timing_problem(engine, describe(paper), rpm) is None, rpm
     unretarded = for_actuator(EngineSettings(close_retard=0.0), describe(paper))
     if law != 'open_loop':
-        assert ctl.timing_problem(unretarded, 5000.0) is not None
+        assert ctl.timing_problem(unretarded, 5500.0) is not None
     why = ctl.timing_problem(engine, 6000.0)
     assert (why is None) == (law == 'open_loop'), why
     assert why is None or why.startswith('close_deg: at 6000 rpm') and 'it is at 269' in why
@@ -303,7 +305,29 @@ def test_a_higher_landing_goal_plans_shorter_flights_that_fit_more_speeds(paper)
     args = (engine.open_deg, engine.close_deg)
     assert not scheduled.law.quick_for(*args, 3000.0) and scheduled.law.quick_for(*args, 4500.0)
     assert scheduled.law.plan(+1, quick=False).table == s.table
-    assert scheduled.law.plan(+1, quick=True).duration == q.duration
+    # the quick set comes from the finer, probed search (quick_profile): no later
+    assert scheduled.law.plan(+1, quick=True).duration <= q.duration
+
+
+def test_a_quick_plan_still_lands_within_its_goal_with_a_pull_the_model_lacks(paper):
+    """The quick plans are the earliest profiles on the search's fine grid that land the
+    model at or below plan_quick_goal with plan_quick_probe N more and less pull on the
+    armature too, not the earliest at the nominal pull, which sits next to a stall. On
+    the paper's actuator the quick opening then lands within 7 ms of its release (the
+    coarse search's choice: 7.6 ms)."""
+    from emva_ros.core import plan as fp
+    ctl = ValveController(paper, law='feedforward')
+    s = fp.plan_settings(ctl.settings)
+    goal = s.plan_quick_goal
+    for d in (1, -1):
+        q = ctl.law.plan(d, quick=True)
+        assert q.landing_speed <= goal
+        for pull in (-s.plan_quick_probe, s.plan_quick_probe):
+            law = fp._ProfileFlight(paper, replace(s, plan_landing_goal=goal), ctl.period,
+                                    q.flux, q.ramp_time, q.soft_flux)
+            flown = fp._flight(paper, d, s, ctl.period, law, False, pull)
+            assert flown.landing <= goal, (d, pull, flown.landing)
+    assert ctl.law.plan(1, quick=True).duration < 7e-3
 
 
 def test_the_quick_plans_bring_the_6000_rpm_closings_nearer_their_angle(paper):
@@ -544,14 +568,15 @@ def test_a_rebound_at_the_release_is_not_a_stall_the_learning_law_gives_speed_fo
     a flight falling back short of its target (a turn-back counts past mid-stroke only).
     Counted as one, it made the learning law give back approach speed after about every
     other flight, and at 6000 rpm land ever harder (median 0.55 m/s over the last 12
-    landings of 14 cycles); now its
-    landings there stay near its 0.23 m/s target (median 0.2, none above 0.45)."""
+    landings of 14 cycles); now its landings there stay near its 0.23 m/s target
+    (median 0.24, none above 0.47 with the probed quick plans; 0.2 and 0.45 with the
+    coarse search's, which landed later and softer on this actuator)."""
     import statistics
     sim = bench(paper, 'learning', EngineSettings(rpm=6000.0, close_retard=0.0))
     events = sim.run(cycles_duration(14, 6000.0)).events
     late = [e.landing_velocity for e in events[-12:]]
     assert not any(e.missed for e in events[-12:])
-    assert statistics.median(late) < 0.3 and max(late) < 0.45
+    assert statistics.median(late) < 0.3 and max(late) < 0.5
     assert not any(f.turned_back for _, f in sim.trace.flights[-12:])
 
 

@@ -218,6 +218,11 @@ class ControllerSettings:
                                      doc='closed loop: the landing goal of the quick plans, '
                                      'flown where the soft ones do not fit the valve event '
                                      'at the engine speed (0: never)')
+    plan_quick_probe: float = setting(5.0, 'N', 0.0, 200.0, lo_open=True,
+                                      doc='closed loop: a quick plan lands its model at or '
+                                      'below plan_quick_goal with this much more and less '
+                                      'pull on the armature too (its margin for an '
+                                      'actuator unlike the model)')
     catch_timeout: float = setting(0.0, 's', 0.0, 0.1,
                                    doc='flight time after which the catch is abandoned (0: '
                                    'the flight window)')

@@ -211,7 +211,7 @@ class PlanLaw(FlightLaw):
         key = (direction, quick)
         if key not in self.plans:
             s = replace(self.s, plan_landing_goal=self.s.plan_quick_goal) if quick else self.s
-            self.plans[key] = FlightPlan(self.p, direction, s, self.period)
+            self.plans[key] = FlightPlan(self.p, direction, s, self.period, quick)
         return self.plans[key]
 
     def times(self, direction: int, quick: bool | None = None) -> FlightTimes:

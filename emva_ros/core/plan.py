@@ -71,7 +71,7 @@ class FlightPlan:
     """The plan of one direction: flux feed-forward and reference trajectory."""
 
     def __init__(self, p: PlantParams, direction: int, s: ControllerSettings,
-                 period: float) -> None:
+                 period: float, quick: bool = False) -> None:
         self.direction, self.period = direction, period
         ps = plan_settings(s)
         seated = _seated(p, ps, period) if direction < 0 and ps.plan_seating_goal else None
@@ -80,7 +80,7 @@ class FlightPlan:
         self.seat_gain = math.inf  # a seated plan's pull per approach speed [N s/m]
         if seated is None:  # the armature's landing alone (or no seated plan catches)
             (self.flux, self.ramp_time, self.soft_flux, self.landing_speed,
-             self.table) = _plan(p, direction, ps, period)
+             self.table) = _plan(p, direction, ps, period, quick)
         else:
             (self.ramp_time, self.slope, self.seating_speed, self.landing_speed,
              self.table, self.fluxes, self.seat_gain) = seated
@@ -176,6 +176,7 @@ def plan_settings(s: ControllerSettings) -> ControllerSettings:
                               capture_margin=s.capture_margin, plan_max_time=s.plan_max_time,
                               plan_landing_goal=s.plan_landing_goal,
                               plan_seating_goal=s.plan_seating_goal,
+                              plan_quick_probe=s.plan_quick_probe,
                               catch_timeout=s.catch_timeout)
 
 
@@ -376,11 +377,47 @@ def _coarse(p: PlantParams, direction: int, settings: ControllerSettings, period
                  for r in np.arange(0.0, settings.plan_max_time, 0.5e-3))
 
 
+QUICK_FLUX, QUICK_RAMP = 0.01, 1.25e-4  # the quick search's steps: of the flux, ramp [s]
+QUICK_SPAN = (15, 12)  # steps each side of the coarse softest: flux, ramp
+
+
+def quick_profile(p: PlantParams, direction: int, settings: ControllerSettings,
+                  period: float, f0: float, r0: float, soft: float
+                  ) -> tuple[float, float] | None:
+    """(flux, ramp_time) of a quick plan: on a fine grid around the coarse softest profile
+    (f0, r0), the earliest landing at or below the goal whose flights with
+    ``plan_quick_probe`` N more and less pull on the armature land at or below it too;
+    None if none does.
+
+    The landing speed is a knife edge of the profile near its stall: on the paper's
+    actuator a flux 1 % lower turns a 0.05 m/s opening into no landing, and the earliest
+    profile under the goal on the fine grid alone (0.105 m/s, 6.7 ms after release)
+    failed 8 to 11 catches of 21 through the sensors at 4500-6000 rpm (PID; LQR up to 2,
+    learning 4-5). With the 5 N probe none of 21 for any law there, the opening lands
+    6.8 ms after release (the coarse search's 7.6) and at 6000 rpm the default event is
+    1 deg short of the plans' flights instead of 30 (README: the quick plans)."""
+    goal, probe = settings.plan_landing_goal, settings.plan_quick_probe
+
+    def lands(f: float, r: float, pull: float) -> float:
+        law = _ProfileFlight(p, settings, period, f, r, soft)
+        return _flight(p, direction, settings, period, law, False, pull).landing
+
+    nf, nr = QUICK_SPAN
+    flown = ((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
+             for f in (1.0 + np.arange(-nf, nf + 1) * QUICK_FLUX) * f0
+             for r in np.clip(r0 + np.arange(-nr, nr + 1) * QUICK_RAMP, 0.0, None))
+    for _, _, f, r in sorted((t, v, f, r) for v, t, f, r in flown if v <= goal):
+        if all(lands(f, r, side * probe) <= goal for side in (-1.0, 1.0)):
+            return f, r
+    return None
+
+
 @functools.lru_cache(maxsize=32)
-def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: float
-          ) -> tuple[float, float, float, float, tuple[Row, ...]]:
-    """Search (flux, ramp time) on the model: the coarse grid, then around its best.
-    Returns (flux, ramp_time, soft_flux, landing_speed, trajectory)."""
+def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: float,
+          quick: bool = False) -> tuple[float, float, float, float, tuple[Row, ...]]:
+    """Search (flux, ramp time) on the model: the coarse grid, then around its best (a
+    quick plan: ``quick_profile`` where it finds one). Returns (flux, ramp_time,
+    soft_flux, landing_speed, trajectory)."""
     goal, soft = settings.plan_landing_goal, soft_capture_flux(p, settings, direction)
 
     def best(flights):
@@ -396,5 +433,7 @@ def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: 
     if not math.isfinite(speed):
         raise ValueError(f'no flux profile catches the armature within '
                          f'plan_max_time = {settings.plan_max_time} s')
+    found = quick_profile(p, direction, settings, period, f0, r0, soft) if quick else None
+    f1, r1 = found or (f1, r1)
     speed, _, path = _fly(p, direction, settings, period, f1, r1, soft)
     return f1, r1, soft, speed, tuple(path)
