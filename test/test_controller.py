@@ -562,6 +562,29 @@ def test_a_release_from_a_fresh_landing_is_predicted_sooner(paper, monkeypatch):
     assert median_error(closings(deadband)) < median_error(closings(float('inf')))
 
 
+def test_learning_takes_the_timing_error_into_its_release_advance(paper):
+    """At 6000 rpm the closing is released 0.5 ms after the opening lands, onto an
+    armature still rebounding, and through the sensors comes about 8 deg early (median
+    over cycles 8-16, nominal actuator) for every law; the learning law, taking a fifth
+    of each flight's lead error (the estimated 50 % crossing against the lead predicted
+    at the release) into its advance (learning.timing), brings it to a few degrees,
+    without a failed catch. The error is measured against the predicted lead, not the
+    requested instant: the release falls on a control period (3.6 deg here), and the
+    rounding learnt as well walked the release a period to and fro."""
+    import statistics
+    median = {}
+    for rate in (0.0, 0.2):
+        sim = bench(paper, 'learning', EngineSettings(rpm=6000.0),
+                    settings=ControllerSettings(learning_timing=rate))
+        events = [e for e in sim.run(cycles_duration(16, 6000.0)).events if e.cycle >= 8]
+        closings = [abs(e.timing_error_deg) for e in events if e.kind == 'closing']
+        median[rate] = statistics.median(closings)
+        if rate:
+            assert not any(e.missed for e in events)
+            assert sim.controller.law.advance[-1] < -5e-5  # released later: it was early
+    assert median[0.0] > 5.0 and median[0.2] < 3.0, median
+
+
 def test_a_rebound_at_the_release_is_not_a_stall_the_learning_law_gives_speed_for(paper):
     """Above about 4000 rpm a transition is released soon after the last one landed,
     while the armature still rebounds on its face; the estimate moving away there is not

@@ -23,6 +23,7 @@ Directions: ``d = +1`` for an opening (toward the lower face), ``-1`` for a clos
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -285,9 +286,9 @@ class ValveController:
             target = ref.open_deg if direction > 0 else ref.close_deg
             ahead = (target - ref.crank_deg + 0.5 * CYCLE_DEG) % CYCLE_DEG - 0.5 * CYCLE_DEG
             t_event = m.t + ahead / (6.0 * max(ref.rpm, 1e-9))
-        flight = Flight(m.t, direction, t_event, supply=self.supply)
-        flight.on_time = t_event is not None and \
-            t_event - m.t >= self.lead(direction) - 1.5 * self.period
+        lead = math.nan if t_event is None else self.lead(direction)  # timed by the engine
+        flight = Flight(m.t, direction, t_event, supply=self.supply, lead=lead)
+        flight.on_time = t_event is not None and t_event - m.t >= lead - 1.5 * self.period
         self.phase, self.flight = phase, flight
         self.law.start(self.flight)
 

@@ -81,6 +81,7 @@ class Flight:
     seat_tau: float | None = None  # a seated closing: plan time [s] and estimated speed
     seat_speed: float | None = None  # [m/s] where the armature passed the plan's seat
     supply: float = float('nan')  # the sequencer's (low-passed) supply at the release [V]
+    lead: float = float('nan')  # the lead [s] the sequencer predicted at the release
 
     def tau(self, t: float) -> float:
         """Time into the plan [s]: since the release, less the shift found when the
@@ -184,7 +185,7 @@ class ControllerSettings:
     learning_step: float = setting(0.3, 'm/s', 0.0, 1.0, name='learning.step',
                                    doc='learning: approach speed given back after a flight '
                                    'that fell back or was abandoned')
-    learning_timing: float = setting(0.0, '1', 0.0, 1.0, name='learning.timing',
+    learning_timing: float = setting(0.2, '1', 0.0, 1.0, name='learning.timing',
                                      doc='learning: fraction of the last timing error '
                                      'taken into the release advance')
     learning_seat_step: float = setting(5.0, 'N', 0.0, 100.0, name='learning.seat_step',

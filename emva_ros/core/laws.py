@@ -237,6 +237,7 @@ class PlanLaw(FlightLaw):
     def start(self, flight: Flight) -> None:
         self.x_start: float | None = None
         self.joined = False
+        self.last_sample: tuple[float, float] | None = None  # the estimate's (t, x_a)
         self.ramp_lead: float | None = None  # s: from the flight's supply at the release
 
     def supply_ramp_lead(self, direction: int, supply: float) -> float:
@@ -271,7 +272,11 @@ class PlanLaw(FlightLaw):
             else flight.tau(m.t)
         row = plan.row(tau)
         if flight.t50 is None and d * (m.x_a - self.x50) >= 0.0:
-            flight.t50 = m.t
+            # between the samples (the estimate's previous one before x50), as the events
+            # score the lift: the sample alone is up to a period late
+            t0, x0 = self.last_sample or (m.t, m.x_a)
+            flight.t50 = crossing(t0, d * (x0 - self.x50), m.t, d * (m.x_a - self.x50), 0.0)
+        self.last_sample = (m.t, m.x_a)
         if (plan.seated and flight.seat_tau is None
                 and d * (m.x_a - plan.seat_x) >= 0.0):  # passing the plan's seat
             flight.seat_tau, flight.seat_speed = flight.tau(m.t), d * m.v_a
@@ -540,10 +545,13 @@ class LearningLaw(LqrLaw):
                 and math.isfinite(plan.seat_gain)):
             self.pull[d] -= s.learning_gain * plan.seat_gain * (flight.seat_speed
                                                                 - plan.seat_speed)
-        if flight.on_time and flight.t50 is not None and flight.t_event is not None:
-            # the valve crosses 50 % the plan's stem lag after the armature passes x50
+        if flight.on_time and flight.t50 is not None and math.isfinite(flight.lead):
+            # the valve crosses 50 % the plan's stem lag after the armature passes x50: the
+            # lead that came, against the one predicted at the release (not against the
+            # requested instant: the release falls on a control period, and learning what
+            # that rounding leaves only walks the release a period to and fro)
             lag = plan.lead - plan.time_at(self.x50)
-            self.advance[d] += s.learning_timing * (flight.t50 + lag - flight.t_event)
+            self.advance[d] += s.learning_timing * (flight.t50 + lag - flight.t0 - flight.lead)
         self.flights[d] += 1
         learned = (self.slowdown[d], self.advance[d], self.pull[d])
         bounds = (s.learning_limit, 0.25 * s.catch_timeout, s.learning_force_limit)
