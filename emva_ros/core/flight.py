@@ -186,8 +186,10 @@ class ControllerSettings:
                                    doc='learning: approach speed given back after a flight '
                                    'that fell back or was abandoned')
     learning_timing: float = setting(0.2, '1', 0.0, 1.0, name='learning.timing',
-                                     doc='learning: fraction of the last timing error '
-                                     'taken into the release advance')
+                                     doc='learning: fraction of the last flight\'s lead '
+                                     'error (its estimated 50 % crossing against the '
+                                     'lead predicted at its release) taken into the '
+                                     'release advance')
     learning_seat_step: float = setting(5.0, 'N', 0.0, 100.0, name='learning.seat_step',
                                         doc='learning, seated closings: pull added before '
                                         'the seat after a closing that passed the plan\'s '
