@@ -317,16 +317,15 @@ def test_a_quick_plan_still_lands_within_its_goal_with_a_pull_the_model_lacks(pa
     coarse search's choice: 7.6 ms)."""
     from emva_ros.core import plan as fp
     ctl = ValveController(paper, law='feedforward')
-    s = fp.plan_settings(ctl.settings)
-    goal = s.plan_quick_goal
+    goal = ctl.settings.plan_quick_goal
+    s = fp.plan_settings(replace(ctl.settings, plan_landing_goal=goal), quick=True)
     for d in (1, -1):
         q = ctl.law.plan(d, quick=True)
         assert q.landing_speed <= goal
         for pull in (-s.plan_quick_probe, s.plan_quick_probe):
-            law = fp._ProfileFlight(paper, replace(s, plan_landing_goal=goal), ctl.period,
-                                    q.flux, q.ramp_time, q.soft_flux)
-            flown = fp._flight(paper, d, s, ctl.period, law, False, pull)
-            assert flown.landing <= goal, (d, pull, flown.landing)
+            landing = fp._fly(paper, d, s, ctl.period, q.flux, q.ramp_time, q.soft_flux,
+                              pull)[0]
+            assert landing <= goal, (d, pull, landing)
     assert ctl.law.plan(1, quick=True).duration < 7e-3
 
 

@@ -545,7 +545,7 @@ class LearningLaw(LqrLaw):
                 and math.isfinite(plan.seat_gain)):
             self.pull[d] -= s.learning_gain * plan.seat_gain * (flight.seat_speed
                                                                 - plan.seat_speed)
-        if flight.on_time and flight.t50 is not None and math.isfinite(flight.lead):
+        if flight.on_time and flight.t50 is not None:  # on time: timed, with its lead
             # the valve crosses 50 % the plan's stem lag after the armature passes x50: the
             # lead that came, against the one predicted at the release (not against the
             # requested instant: the release falls on a control period, and learning what

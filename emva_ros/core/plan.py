@@ -73,7 +73,7 @@ class FlightPlan:
     def __init__(self, p: PlantParams, direction: int, s: ControllerSettings,
                  period: float, quick: bool = False) -> None:
         self.direction, self.period = direction, period
-        ps = plan_settings(s)
+        ps = plan_settings(s, quick)
         seated = _seated(p, ps, period) if direction < 0 and ps.plan_seating_goal else None
         self.fluxes: tuple[float, ...] | None = None  # a seated plan's flux per period
         self.seating_speed: float | None = None  # the model's valve at its seat [m/s]
@@ -170,13 +170,15 @@ def soft_capture_flux(p: PlantParams, s: ControllerSettings, direction: int) -> 
     return mag.flux(current, 0.0)
 
 
-def plan_settings(s: ControllerSettings) -> ControllerSettings:
-    """Only what the plan depends on (so a gain change does not re-plan)."""
+def plan_settings(s: ControllerSettings, quick: bool = False) -> ControllerSettings:
+    """Only what the plan depends on (so a gain change does not re-plan; the quick
+    search's probe only for a quick plan)."""
+    probe = s.plan_quick_probe if quick else ControllerSettings().plan_quick_probe
     return ControllerSettings(hold_current=s.hold_current, flux_beta=s.flux_beta,
                               capture_margin=s.capture_margin, plan_max_time=s.plan_max_time,
                               plan_landing_goal=s.plan_landing_goal,
                               plan_seating_goal=s.plan_seating_goal,
-                              plan_quick_probe=s.plan_quick_probe,
+                              plan_quick_probe=probe,
                               catch_timeout=s.catch_timeout)
 
 
@@ -262,12 +264,13 @@ def _flight(p: PlantParams, direction: int, settings: ControllerSettings, period
 
 
 def _fly(p: PlantParams, direction: int, settings: ControllerSettings, period: float,
-         flux: float, ramp: float, soft: float) -> tuple[float, float, list[Row]]:
+         flux: float, ramp: float, soft: float, pull: float = 0.0
+         ) -> tuple[float, float, list[Row]]:
     """(landing speed, landing time, trajectory) of the profile (flux, ramp, then the
-    soft-capture flux ``soft``) on the model (inf, inf if it does not land within
-    plan_max_time)."""
+    soft-capture flux ``soft``) on the model, with ``pull`` [N] more toward the target
+    face on the armature (inf, inf if it does not land within plan_max_time)."""
     law = _ProfileFlight(p, settings, period, flux, ramp, soft)
-    return _flight(p, direction, settings, period, law)[:3]
+    return _flight(p, direction, settings, period, law, False, pull)[:3]
 
 
 class _SeatedFlight(_ModelFlight):
@@ -397,17 +400,13 @@ def quick_profile(p: PlantParams, direction: int, settings: ControllerSettings,
     6.8 ms after release (the coarse search's 7.6) and at 6000 rpm the default event is
     1 deg short of the plans' flights instead of 30 (README: the quick plans)."""
     goal, probe = settings.plan_landing_goal, settings.plan_quick_probe
-
-    def lands(f: float, r: float, pull: float) -> float:
-        law = _ProfileFlight(p, settings, period, f, r, soft)
-        return _flight(p, direction, settings, period, law, False, pull).landing
-
     nf, nr = QUICK_SPAN
     flown = ((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
              for f in (1.0 + np.arange(-nf, nf + 1) * QUICK_FLUX) * f0
              for r in np.clip(r0 + np.arange(-nr, nr + 1) * QUICK_RAMP, 0.0, None))
     for _, _, f, r in sorted((t, v, f, r) for v, t, f, r in flown if v <= goal):
-        if all(lands(f, r, side * probe) <= goal for side in (-1.0, 1.0)):
+        if all(_fly(p, direction, settings, period, f, r, soft, side * probe)[0] <= goal
+               for side in (-1.0, 1.0)):
             return f, r
     return None
 
@@ -427,13 +426,15 @@ def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: 
 
     _, _, f0, r0 = best(_coarse(p, direction, replace(settings, plan_landing_goal=0.0),
                                 period))
-    _, speed, f1, r1 = best((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
-                            for f in np.linspace(0.94, 1.06, 5) * f0
-                            for r in np.clip(r0 + np.arange(-2, 3) * 1.25e-4, 0.0, None))
-    if not math.isfinite(speed):
-        raise ValueError(f'no flux profile catches the armature within '
-                         f'plan_max_time = {settings.plan_max_time} s')
     found = quick_profile(p, direction, settings, period, f0, r0, soft) if quick else None
-    f1, r1 = found or (f1, r1)
+    if found is None:
+        _, speed, f1, r1 = best((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
+                                for f in np.linspace(0.94, 1.06, 5) * f0
+                                for r in np.clip(r0 + np.arange(-2, 3) * 1.25e-4, 0.0, None))
+        if not math.isfinite(speed):
+            raise ValueError(f'no flux profile catches the armature within '
+                             f'plan_max_time = {settings.plan_max_time} s')
+        found = f1, r1
+    f1, r1 = found
     speed, _, path = _fly(p, direction, settings, period, f1, r1, soft)
     return f1, r1, soft, speed, tuple(path)
