@@ -186,7 +186,9 @@ def test_live_controller_swap_through_the_parameter_service(make_bench):
     assert [s.new for s in ctl_node.ctl.switches] == ['lqr', 'open_loop']
     events = [json.loads(raw[8:].split(b'\x00')[0]) for raw in
               read_bag(Path(summary['bag']))['/emva/controller_events']]
-    assert [e['kind'] for e in events] == ['applied', 'switch'] * 2
+    # what the plan laws learnt after each flight ('learned') between the swaps
+    assert [e['kind'] for e in events if e['kind'] != 'learned'] == ['applied', 'switch'] * 2
+    assert {e['law'] for e in events if e['kind'] == 'learned'} == {'pid', 'lqr'}
     # after the return to open loop every transition is caught
     late = [e for e in summary['events'] if e['command_time_s'] > t_ol + 0.005]
     assert len(late) >= 4 and not any(e['missed'] for e in late)
@@ -394,7 +396,10 @@ def test_a_bag_from_batches_is_the_per_period_recording_byte_for_byte(make_bench
                                                                       monkeypatch):
     """The same run recorded twice: by the bench's logger from emva/batch and by a second
     logger (made just before the plant, as the bench's is) subscribed to every per-period
-    topic. Every topic holds the same messages, byte for byte, at the same log times."""
+    topic. Every topic holds the same messages, byte for byte, at the same log times; a
+    message without a stamp (the controller's JSON events) is logged at the newest
+    simulated time its logger knows, which for the batched one is up to a clock period
+    (1 ms) older."""
     from rclpy.parameter import Parameter
 
     from emva_ros.nodes import logger_node
@@ -426,16 +431,26 @@ def test_a_bag_from_batches_is_the_per_period_recording_byte_for_byte(make_bench
                                     '/emva/command'}
     assert not other.batched
 
+    unstamped = set()
+
     def messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
         out: dict[str, list[tuple[int, bytes]]] = {}
         with AnyReader([path]) as reader:
             for conn, t, raw in reader.messages():
                 out.setdefault(conn.topic, []).append((t, bytes(raw)))
+                if conn.msgtype == 'std_msgs/msg/String':
+                    unstamped.add(conn.topic)
         return out
     batched, direct = messages(Path(summary['bag'])), messages(tmp_path / 'direct')
     assert sorted(batched) == sorted(direct)
+    assert '/emva/controller_events' in unstamped and '/emva/state' not in unstamped
     for topic in batched:
-        assert batched[topic] == direct[topic], topic
+        if topic not in unstamped:
+            assert batched[topic] == direct[topic], topic
+            continue
+        assert [raw for _, raw in batched[topic]] == [raw for _, raw in direct[topic]], topic
+        for (t_b, _), (t_d, _) in zip(batched[topic], direct[topic]):
+            assert 0 <= t_d - t_b <= 1_000_000, topic
     assert len(batched['/emva/state']) == summary['published']['/emva/state'] > 700
     assert len(batched['/emva/valve_events']) == 4
 

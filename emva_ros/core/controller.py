@@ -7,13 +7,14 @@ Structure (as ros2_control's controller manager: one interface, switched between
   phase, so a law swap never loses the sequence.
 * A flight law (``core.laws``) gives the catching coil's current demand during the flight.
 * Timing: given the engine reference, each transition is released early by the active
-  law's predicted delay from release to 50 % lift (``law.lead``, from a settled hold),
-  corrected by the holding coil's present flux (``release_shift``: a release soon after
-  a landing starts sooner) and by the measured supply (``supply_delay``), so that the
-  lift crosses 50 % at the requested crank angle; without a reference it follows the
-  open command. Between flights the law is told which of its plans fit the event at the
-  engine's speed (``law.quick_for``: the soft plans, or above about 4000 rpm on the
-  paper's actuator the quick ones).
+  law's predicted delay from release to 50 % lift (``law.lead``, from a settled hold; a
+  plan law adds what it learnt of its lead error, ``lead_learning``), corrected by the
+  holding coil's present flux (``release_shift``: a release soon after a landing starts
+  sooner) and by the measured supply (``supply_delay``), so that the lift crosses 50 % at
+  the requested crank angle; without a reference it follows the open command. Between
+  flights the law is told which of its plans fit the event at the engine's speed
+  (``law.quick_for``: the soft plans, or above about 4000 rpm on the paper's actuator the
+  quick ones).
 * A flux loop turns a current demand into a voltage: ``V = R i + beta (lambda_ref -
   lambda) / T``, clipped to +-V_app (the driver's supply, Table 1).
 * A swap is bumpless: the new law's current demand is blended from the old one's over

@@ -185,11 +185,6 @@ class ControllerSettings:
     learning_step: float = setting(0.3, 'm/s', 0.0, 1.0, name='learning.step',
                                    doc='learning: approach speed given back after a flight '
                                    'that fell back or was abandoned')
-    learning_timing: float = setting(0.2, '1', 0.0, 1.0, name='learning.timing',
-                                     doc='learning: fraction of the last flight\'s lead '
-                                     'error (its estimated 50 % crossing against the '
-                                     'lead predicted at its release) taken into the '
-                                     'release advance')
     learning_seat_step: float = setting(5.0, 'N', 0.0, 100.0, name='learning.seat_step',
                                         doc='learning, seated closings: pull added before '
                                         'the seat after a closing that passed the plan\'s '
@@ -232,6 +227,14 @@ class ControllerSettings:
     plan_supply_schedule: bool = setting(True, name='plan.supply_schedule',
                                          doc='closed loop: advance the plans\' flux ramp on '
                                          'a sagging measured supply (flown on the model)')
+    # an engine ECU's adaptive dead time: the lead the sequencer predicts on the model
+    # misses the actuator's (at 6000 rpm PID and LQR closings came 8-10 deg early: rebound
+    # and holding flux after a fresh landing, which the model's settled flights lack)
+    lead_learning: float = setting(0.2, '1', 0.0, 1.0, name='lead_learning',
+                                   doc='plan laws (feedforward, PID, LQR, learning): '
+                                   'fraction of the last flight\'s lead error (its '
+                                   'estimated 50 % crossing against the lead predicted at '
+                                   'its release) taken into the release advance (0: off)')
     blend_time: float = setting(1e-3, 's', 1e-5, 0.1, doc='bumpless blend after a law swap')
 
     def __post_init__(self) -> None:

@@ -18,12 +18,13 @@
   Every gain is checked on the sampled model (one period of delay, the flux loop's lag)
   and refused if the loop would be unstable.
 * ``LearningLaw``: the LQR plus run-to-run learning from the controller's own estimates:
-  a slowdown of the final approach from the estimated landing speed, and (off by default)
-  a release advance from the estimated timing.
+  a slowdown of the final approach from the estimated landing speed (and, for seated
+  closings, a pull before the seat).
 
 A feedback force is a pull toward the target face; magnets only attract, so a negative
 total gives zero current. Every law predicts ``lead``: the delay from its release command
-to 50 % lift on the model, by which the sequencer advances its commands.
+to 50 % lift on the model, by which the sequencer advances its commands; the plan laws
+add to it the advance they learn from each flight's estimated lead (``lead_learning``).
 """
 from __future__ import annotations
 
@@ -179,7 +180,14 @@ class PlanLaw(FlightLaw):
     Two sets of plans: the soft ones (``plan_landing_goal``) and the quick ones
     (``plan_quick_goal``: harder landings, shorter flights), flown where the soft
     opening's landing, a rest of ``REST`` and the closing's lead do not fit between the
-    valve event's 50 % points at the engine's speed (``quick_for``)."""
+    valve event's 50 % points at the engine's speed (``quick_for``).
+
+    Each direction's release ``advance`` [s] (added to the predicted lead: an engine ECU's
+    adaptive dead time) is learnt from the flights: ``lead_learning`` of each on-time
+    flight's lead error, its 50 % crossing (estimated from the armature's) against the lead
+    the sequencer predicted at its release. An advance that is not finite or beyond a
+    quarter of the flight window falls back to its last good value (counted in
+    ``resets``)."""
 
     path_domain = False  # feedback laws index the plan by position once moving
 
@@ -188,6 +196,8 @@ class PlanLaw(FlightLaw):
         self.plans: dict[tuple[int, bool], FlightPlan] = {}
         self.x50 = self.model.x_at_lift(0.5)  # armature position of the model's 50 % lift
         self.forced_ramp_lead: float | None = None  # a twin flown by supply_map: this one
+        self.advance: dict[int, float] = {1: 0.0, -1: 0.0}  # s: the learnt release advance
+        self.resets = 0  # learnt updates that left their bounds (fell back)
         self._choice: tuple[tuple[float, float, float], bool] | None = None
 
     def prepare(self) -> None:
@@ -215,9 +225,40 @@ class PlanLaw(FlightLaw):
         return self.plans[key]
 
     def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
+        a = self.advance[direction]  # released earlier by the learnt advance
+        return FlightTimes(*(t + a for t in self.plan_times(direction, quick)))
+
+    def plan_times(self, direction: int, quick: bool | None = None) -> FlightTimes:
+        """``times`` as planned, without the learnt advance."""
         plan = self.plan(direction, quick)
         return FlightTimes(plan.motion_time, plan.lead, plan.duration,
                            plan.seat_time if direction < 0 else math.nan)
+
+    def adopt(self, old: FlightLaw) -> None:
+        if isinstance(old, PlanLaw):
+            self.advance, self.resets = dict(old.advance), old.resets
+
+    def finish(self, flight: Flight) -> None:
+        """Learn the release advance from the flight's lead error."""
+        if not (flight.on_time and flight.t50 is not None):  # timed, with its lead
+            return
+        # the valve crosses 50 % the plan's stem lag after the armature passes x50: the
+        # lead that came, against the one predicted at the release (not against the
+        # requested instant: the release falls on a control period, and learning what
+        # that rounding leaves only walks the release a period to and fro)
+        d, plan = flight.direction, self.plan(flight.direction)
+        lag = plan.lead - plan.time_at(self.x50)
+        a = self.advance[d] + self.s.lead_learning * (flight.t50 + lag - flight.t0
+                                                      - flight.lead)
+        if math.isfinite(a) and abs(a) <= 0.25 * self.s.catch_timeout:
+            self.advance[d] = a
+        else:
+            self.resets += 1
+
+    def state(self) -> dict[str, float]:
+        """What the law learnt, in brief (published after each flight)."""
+        return {'advance_opening_s': self.advance[1], 'advance_closing_s': self.advance[-1],
+                'resets': self.resets}
 
     def timeout(self, direction: int) -> float:
         seated = self.plan(direction).seated  # its armature lands after the seat
@@ -229,7 +270,7 @@ class PlanLaw(FlightLaw):
         key = (open_deg, close_deg, rpm)
         if self._choice is None or self._choice[0] != key:
             span = ((close_deg - open_deg) % CYCLE_DEG) / (6.0 * max(rpm, 1e-9))
-            opening, closing = self.times(1, False), self.times(-1, False)
+            opening, closing = self.plan_times(1, False), self.plan_times(-1, False)
             need = opening.landing - opening.lead + REST + closing.lead
             self._choice = (key, span < need)
         return self._choice[1]
@@ -476,9 +517,6 @@ class LearningLaw(LqrLaw):
       over the last ``APPROACH`` of the gap), from the estimated landing speed against
       ``learning.target`` at ``learning.gain`` per flight; a flight that fell back from
       the face or was abandoned gives back ``learning.step``;
-    * ``advance`` [s]: added to the predicted lead, from the last on-time flight's timing
-      error (the valve's 50 % crossing, estimated from the armature's) at
-      ``learning.timing``;
     * ``pull`` [N], seated closings only (``plan_seating_goal``): added toward the face
       before the seat, from where the armature's estimate passed the plan's seat: later
       than SEAT_LATE behind the plan or not at all (it stalled short) adds
@@ -489,8 +527,9 @@ class LearningLaw(LqrLaw):
       seating and seating_factors: 8 failed catches of 126 against 2, and 94 of 378
       against 86).
 
-    An update that is not finite or leaves its bounds falls back to the last good state
-    (counted in ``resets``)."""
+    with the release advance every plan law learns (``PlanLaw``). An update that is not
+    finite or leaves its bounds falls back to the last good state (counted in
+    ``resets``)."""
 
     name = 'learning'
     APPROACH = 1e-3  # m: the final approach, where the learned slowdown acts
@@ -499,21 +538,15 @@ class LearningLaw(LqrLaw):
     def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
         super().__init__(p, s, period)
         self.slowdown: dict[int, float] = {1: 0.0, -1: 0.0}
-        self.advance: dict[int, float] = {1: 0.0, -1: 0.0}
         self.pull: dict[int, float] = {1: 0.0, -1: 0.0}
         self.flights = {1: 0, -1: 0}
-        self.resets = 0
-        self.good = {d: (0.0, 0.0, 0.0) for d in (1, -1)}
-
-    def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
-        a = self.advance[direction]  # released earlier by the learned advance
-        return FlightTimes(*(t + a for t in super().times(direction, quick)))
+        self.good = {d: (0.0, 0.0) for d in (1, -1)}
 
     def adopt(self, old: FlightLaw) -> None:
+        super().adopt(old)
         if isinstance(old, LearningLaw):
-            self.slowdown, self.advance = dict(old.slowdown), dict(old.advance)
-            self.pull = dict(old.pull)
-            self.flights, self.resets, self.good = dict(old.flights), old.resets, dict(old.good)
+            self.slowdown, self.pull = dict(old.slowdown), dict(old.pull)
+            self.flights, self.good = dict(old.flights), dict(old.good)
 
     def seat_pull(self, direction: int) -> float:
         return self.pull[direction]
@@ -545,20 +578,14 @@ class LearningLaw(LqrLaw):
                 and math.isfinite(plan.seat_gain)):
             self.pull[d] -= s.learning_gain * plan.seat_gain * (flight.seat_speed
                                                                 - plan.seat_speed)
-        if flight.on_time and flight.t50 is not None:  # on time: timed, with its lead
-            # the valve crosses 50 % the plan's stem lag after the armature passes x50: the
-            # lead that came, against the one predicted at the release (not against the
-            # requested instant: the release falls on a control period, and learning what
-            # that rounding leaves only walks the release a period to and fro)
-            lag = plan.lead - plan.time_at(self.x50)
-            self.advance[d] += s.learning_timing * (flight.t50 + lag - flight.t0 - flight.lead)
+        super().finish(flight)  # the release advance
         self.flights[d] += 1
-        learned = (self.slowdown[d], self.advance[d], self.pull[d])
-        bounds = (s.learning_limit, 0.25 * s.catch_timeout, s.learning_force_limit)
+        learned = (self.slowdown[d], self.pull[d])
+        bounds = (s.learning_limit, s.learning_force_limit)
         ok = [math.isfinite(v) and abs(v) <= b for v, b in zip(learned, bounds)]
         self.good[d] = tuple(v if k else g  # type: ignore[assignment]
                              for v, g, k in zip(learned, self.good[d], ok))
-        self.slowdown[d], self.advance[d], self.pull[d] = self.good[d]
+        self.slowdown[d], self.pull[d] = self.good[d]
         self.resets += ok.count(False)
 
     def state(self) -> dict[str, float]:
@@ -566,8 +593,7 @@ class LearningLaw(LqrLaw):
         return {'flights_opening': self.flights[1], 'flights_closing': self.flights[-1],
                 'slowdown_opening_m_s': self.slowdown[1],
                 'slowdown_closing_m_s': self.slowdown[-1],
-                'advance_opening_s': self.advance[1], 'advance_closing_s': self.advance[-1],
-                'seat_pull_closing_n': self.pull[-1], 'resets': self.resets}
+                **super().state(), 'seat_pull_closing_n': self.pull[-1]}
 
 
 LAW_CLASSES: dict[str, type[FlightLaw]] = {

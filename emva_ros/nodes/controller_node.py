@@ -85,7 +85,7 @@ class ControllerNode(ParamNode):
         self.pub = self.publisher(JointState, schema.COMMAND, LOOP_QOS)
         self.pub_events = self.publisher(String, schema.CONTROLLER_EVENTS, EVENT_QOS)
         self.pub_faults = self.publisher(String, schema.FAULTS, EVENT_QOS)
-        self.resets = 0  # learning fall-backs reported so far
+        self.resets: dict[str, int] = {}  # each law's learnt fall-backs reported so far
         oracle = self.value('sensing') == 'oracle'
         self.joint_state_subscription(schema.STATE if oracle else schema.SENSORS,
                                       self.on_measurement, LOOP_QOS)
@@ -265,7 +265,7 @@ class ControllerNode(ParamNode):
             self.report_flights(ns * 1e-9)
 
     def report_flights(self, t: float) -> None:
-        """After a flight: the learning law's state; a learning fall-back as a fault."""
+        """After a flight: what the law learnt (plan laws); a fall-back as a fault."""
         self.ctl.finished.clear()
         law = self.ctl.law
         state = getattr(law, 'state', None)
@@ -274,8 +274,8 @@ class ControllerNode(ParamNode):
         learned = state()
         self.pub_events.publish(json_msg({'t': t, 'kind': 'learned', 'law': law.name,
                                           **learned}))
-        if learned['resets'] > self.resets:
-            self.resets = learned['resets']
+        if learned['resets'] > self.resets.get(law.name, 0):
+            self.resets[law.name] = learned['resets']
             self.pub_faults.publish(json_msg({
                 't': t, 'kind': 'learning_reset',
                 'detail': f'{law.name}: an update left its bounds; back to the last good '
