@@ -604,8 +604,58 @@ def test_every_feedback_law_learns_its_release_advance_from_the_lead_error(paper
         median[rate] = statistics.median(closings)
         if rate:
             assert not any(e.missed for e in events)
-            assert sim.controller.law.advance[-1] < -5e-5  # released later: it was early
+            law_ = sim.controller.law
+            assert law_.advance_at(-1, 6000.0) < -5e-5  # released later: it was early
+            assert law_.advance_at(-1, 3000.0) == 0.0  # learnt at 6000 rpm: not at 3000
     assert median[0.0] > 5.0 and median[0.2] < 0.5 * median[0.0], median
+
+
+def test_the_learnt_advance_is_a_map_over_engine_speed(paper):
+    """A flight's lead error moves the advance at its engine speed by lead_learning of
+    it, through the two breakpoints around that speed, and leaves the others."""
+    from emva_ros.core.flight import Flight
+    from emva_ros.core.laws import ADVANCE_RPM
+    law = ValveController(paper, law='pid').law
+    plan = law.plan(-1)
+    lag = plan.lead - plan.time_at(law.x50)
+    lead, error = 3.5e-3, -1.5e-4  # the closing's 50 % came 0.15 ms before predicted
+
+    def fly(rpm):
+        f = Flight(0.0, -1, t_event=lead, lead=lead, rpm=rpm, on_time=True, captured=True)
+        f.t50 = lead + error - lag
+        law.finish(f)
+    fly(6000.0)
+    assert law.advance_at(-1, 6000.0) == pytest.approx(0.2 * error)
+    assert law.advance_at(-1, 3000.0) == 0.0 and law.advance_at(1, 6000.0) == 0.0
+    before = law.advance_at(-1, 5750.0)  # half the way from 5500 rpm's 0 to 6000's
+    assert before == pytest.approx(0.1 * error)
+    fly(5750.0)  # between breakpoints: the map there moves by the step
+    assert law.advance_at(-1, 5750.0) == pytest.approx(before + 0.2 * error)
+    assert 5500.0 in ADVANCE_RPM and law.advance_at(-1, 5000.0) == 0.0
+    untimed = Flight(0.0, -1, rpm=3000.0, captured=True)  # no reference: nothing learnt
+    untimed.t50 = 1e-3
+    law.finish(untimed)
+    assert law.advance_at(-1, 3000.0) == 0.0
+
+
+def test_a_stint_at_6000_rpm_leaves_the_3000_rpm_timing_as_it_was(paper):
+    """3000 rpm, up to 6000 (1e5 rpm/s) for 20 cycles, where the closings' advance
+    learns about -0.16 ms, and back: with the advance one number the first closings
+    back at 3000 rpm came 1.6-3.8 deg late until it was learnt again (PID, nominal,
+    sensors); as a map over the speed they are on time at once (within 1.1 deg, from
+    the first). (An opening at the start of the deceleration fails its catch, before
+    and after this change: noted, not mended.)"""
+    sim = bench(paper, 'pid', EngineSettings(rpm=3000.0))
+    sim.run(cycles_duration(6, 3000.0))
+    sim.reference.update(rpm=6000.0, rpm_ramp=1e5)
+    sim.run(cycles_duration(20, 6000.0))
+    assert sim.controller.law.advance_at(-1, 6000.0) < -1e-4
+    sim.reference.update(rpm=3000.0, rpm_ramp=1e5)
+    n0 = len(sim.trace.events)
+    sim.run(cycles_duration(6, 3000.0))
+    closings = [e for e in sim.trace.events[n0:] if e.kind == 'closing']
+    assert len(closings) >= 5 and not any(e.missed for e in closings)
+    assert max(abs(e.timing_error_deg) for e in closings) < 1.5
 
 
 def test_a_rebound_at_the_release_is_not_a_stall_the_learning_law_gives_speed_for(paper):

@@ -131,7 +131,7 @@ class ValveController:
         if law is self.law:
             self.settings = settings
             return
-        law.quick = self.law.quick  # the same set of plans until the next hold
+        law.quick, law.rpm = self.law.quick, self.law.rpm  # the same until the next hold
         if self.flight is not None:
             law.join(self.flight)
         if law.name != self.law.name:
@@ -164,6 +164,7 @@ class ValveController:
             self.supply += min(self.period / SUPPLY_TIME, 1.0) * (m.supply - self.supply)
         if ref is not None and self.flight is None:  # the plans that fit the event
             self.law.quick = self.law.quick_for(ref.open_deg, ref.close_deg, ref.rpm)
+            self.law.rpm = ref.rpm
         self._advance_phase(m, self.command(valve_open, ref), ref)
         hold = self.settings.hold_current
         gap_u, gap_l = max(m.x_a + self.half, 0.0), max(self.half - m.x_a, 0.0)
@@ -288,7 +289,8 @@ class ValveController:
             ahead = (target - ref.crank_deg + 0.5 * CYCLE_DEG) % CYCLE_DEG - 0.5 * CYCLE_DEG
             t_event = m.t + ahead / (6.0 * max(ref.rpm, 1e-9))
         lead = math.nan if t_event is None else self.lead(direction)  # timed by the engine
-        flight = Flight(m.t, direction, t_event, supply=self.supply, lead=lead)
+        flight = Flight(m.t, direction, t_event, supply=self.supply, lead=lead,
+                        rpm=math.nan if ref is None else ref.rpm)
         flight.on_time = t_event is not None and t_event - m.t >= lead - 1.5 * self.period
         self.phase, self.flight = phase, flight
         self.law.start(self.flight)

@@ -82,6 +82,7 @@ class Flight:
     seat_speed: float | None = None  # [m/s] where the armature passed the plan's seat
     supply: float = float('nan')  # the sequencer's (low-passed) supply at the release [V]
     lead: float = float('nan')  # the lead [s] the sequencer predicted at the release
+    rpm: float = float('nan')  # the engine speed [rpm] at the release (nan: no reference)
 
     def tau(self, t: float) -> float:
         """Time into the plan [s]: since the release, less the shift found when the
@@ -234,7 +235,8 @@ class ControllerSettings:
                                    doc='plan laws (feedforward, PID, LQR, learning): '
                                    'fraction of the last flight\'s lead error (its '
                                    'estimated 50 % crossing against the lead predicted at '
-                                   'its release) taken into the release advance (0: off)')
+                                   'its release) taken into the release advance, a map '
+                                   'over engine speed (0: off)')
     blend_time: float = setting(1e-3, 's', 1e-5, 0.1, doc='bumpless blend after a law swap')
 
     def __post_init__(self) -> None:
@@ -265,6 +267,7 @@ class FlightLaw:
         self.magnet = make_magnet(p.magnet)
         self.i_max = p.coil.supply_voltage / p.coil.resistance
         self.quick = False  # flying the quick plans (the sequencer sets it between flights)
+        self.rpm = 0.0  # engine speed of the events flown (set with quick; 0 without one)
         # (direction, quick) -> the law's flights at other supplies (laws.law_supply_map)
         self.supply_maps: dict[tuple[int, bool], SupplyMap] = {}
 

@@ -50,6 +50,7 @@ from emva_ros.core.reference import CYCLE_DEG, EngineSettings, FlightTimes
 SUPPLY_MAP = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2)  # supply / the model's, at which a law's
 #                                    flights are flown (supply_map; interpolated between)
 RAMP_LEADS = (0.0, 1e-4, 2e-4, 3e-4, 5e-4, 8e-4)  # s: the plans' ramp advances tried there
+ADVANCE_RPM = np.linspace(0.0, 8000.0, 17)  # rpm: breakpoints of the learnt release advance
 SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
 REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves them this
 #                                    rest between landing and release (the engine's default)
@@ -173,6 +174,17 @@ class OpenLoopLaw(FlightLaw):
         return self.s.catch_current if m.t - flight.t0 >= self.s.catch_delay else 0.0
 
 
+def hat_weights(rpm: float) -> np.ndarray:
+    """The weights by which ``np.interp`` reads ``ADVANCE_RPM``'s breakpoints at ``rpm``
+    (clamped to the map)."""
+    x = min(max(rpm, ADVANCE_RPM[0]), ADVANCE_RPM[-1])
+    i = min(int(np.searchsorted(ADVANCE_RPM, x, side='right')) - 1, len(ADVANCE_RPM) - 2)
+    f = (x - ADVANCE_RPM[i]) / (ADVANCE_RPM[i + 1] - ADVANCE_RPM[i])
+    w = np.zeros(len(ADVANCE_RPM))
+    w[i], w[i + 1] = 1.0 - f, f
+    return w
+
+
 class PlanLaw(FlightLaw):
     """The plan's flux as feed-forward, on the plan's time axis, plus a correction force
     (none here). The time axis is re-timed once, when the armature starts to move.
@@ -182,12 +194,17 @@ class PlanLaw(FlightLaw):
     opening's landing, a rest of ``REST`` and the closing's lead do not fit between the
     valve event's 50 % points at the engine's speed (``quick_for``).
 
-    Each direction's release ``advance`` [s] (added to the predicted lead: an engine ECU's
+    Each direction's release advance [s] (added to the predicted lead: an engine ECU's
     adaptive dead time) is learnt from the flights: ``lead_learning`` of each on-time
     flight's lead error, its 50 % crossing (estimated from the armature's) against the lead
-    the sequencer predicted at its release. An advance that is not finite or beyond a
-    quarter of the flight window falls back to its last good value (counted in
-    ``resets``)."""
+    the sequencer predicted at its release. It is a map over engine speed (``ADVANCE_RPM``,
+    interpolated, as an ECU keys its adaptations by operating point): the lead error comes
+    mostly from the rest between a landing and the next release, which the speed sets
+    (about -0.01 ms on the closings at 3000 rpm, -0.16 at 6000, nominal actuator), so a
+    speed change neither drags the advance learnt at one speed to another nor waits for
+    it to be learnt again. A flight's error moves the two breakpoints around its speed by
+    the least that shifts the map there by that fraction of it. An update that is not
+    finite or leaves a quarter of the flight window falls back (counted in ``resets``)."""
 
     path_domain = False  # feedback laws index the plan by position once moving
 
@@ -196,7 +213,8 @@ class PlanLaw(FlightLaw):
         self.plans: dict[tuple[int, bool], FlightPlan] = {}
         self.x50 = self.model.x_at_lift(0.5)  # armature position of the model's 50 % lift
         self.forced_ramp_lead: float | None = None  # a twin flown by supply_map: this one
-        self.advance: dict[int, float] = {1: 0.0, -1: 0.0}  # s: the learnt release advance
+        # s: the learnt release advance at ADVANCE_RPM, per direction
+        self.advance = {d: np.zeros(len(ADVANCE_RPM)) for d in (1, -1)}
         self.resets = 0  # learnt updates that left their bounds (fell back)
         self._choice: tuple[tuple[float, float, float], bool] | None = None
 
@@ -225,8 +243,12 @@ class PlanLaw(FlightLaw):
         return self.plans[key]
 
     def times(self, direction: int, quick: bool | None = None) -> FlightTimes:
-        a = self.advance[direction]  # released earlier by the learnt advance
+        a = self.advance_at(direction, self.rpm)  # released earlier by the learnt advance
         return FlightTimes(*(t + a for t in self.plan_times(direction, quick)))
+
+    def advance_at(self, direction: int, rpm: float) -> float:
+        """The learnt release advance [s] at engine speed ``rpm``."""
+        return float(np.interp(rpm, ADVANCE_RPM, self.advance[direction]))
 
     def plan_times(self, direction: int, quick: bool | None = None) -> FlightTimes:
         """``times`` as planned, without the learnt advance."""
@@ -236,7 +258,8 @@ class PlanLaw(FlightLaw):
 
     def adopt(self, old: FlightLaw) -> None:
         if isinstance(old, PlanLaw):
-            self.advance, self.resets = dict(old.advance), old.resets
+            self.advance = {d: a.copy() for d, a in old.advance.items()}
+            self.resets = old.resets
 
     def finish(self, flight: Flight) -> None:
         """Learn the release advance from the flight's lead error."""
@@ -248,17 +271,19 @@ class PlanLaw(FlightLaw):
         # that rounding leaves only walks the release a period to and fro)
         d, plan = flight.direction, self.plan(flight.direction)
         lag = plan.lead - plan.time_at(self.x50)
-        a = self.advance[d] + self.s.lead_learning * (flight.t50 + lag - flight.t0
-                                                      - flight.lead)
-        if math.isfinite(a) and abs(a) <= 0.25 * self.s.catch_timeout:
+        step = self.s.lead_learning * (flight.t50 + lag - flight.t0 - flight.lead)
+        w = hat_weights(flight.rpm)
+        a = self.advance[d] + step * w / float(np.dot(w, w))  # the map at rpm moves by step
+        if np.all(np.isfinite(a)) and np.all(np.abs(a) <= 0.25 * self.s.catch_timeout):
             self.advance[d] = a
         else:
             self.resets += 1
 
     def state(self) -> dict[str, float]:
-        """What the law learnt, in brief (published after each flight)."""
-        return {'advance_opening_s': self.advance[1], 'advance_closing_s': self.advance[-1],
-                'resets': self.resets}
+        """What the law learnt, in brief (published after each flight): the advances at
+        the present engine speed."""
+        return {'advance_opening_s': self.advance_at(1, self.rpm),
+                'advance_closing_s': self.advance_at(-1, self.rpm), 'resets': self.resets}
 
     def timeout(self, direction: int) -> float:
         seated = self.plan(direction).seated  # its armature lands after the seat
