@@ -638,13 +638,27 @@ def test_the_learnt_advance_is_a_map_over_engine_speed(paper):
     assert law.advance_at(-1, 3000.0) == 0.0
 
 
+def test_a_run_split_in_parts_scores_what_one_run_scores(paper):
+    """``Simulation.run`` ends its events with the record in progress as it would close
+    then; split a run where a transition is in flight and that record is provisional,
+    not a failed catch: the next part goes on with it. (Closed for good at each part's
+    end, a flight in progress scored as 'no contact' and the next record as a flight
+    'moved away from the target face': two false failures.)"""
+    whole = bench(paper, 'pid', EngineSettings(rpm=6000.0)).run(1200 * 1e-4).events
+    split = bench(paper, 'pid', EngineSettings(rpm=6000.0))
+    parts = [37, 101, 13, 250, 0, 7, 92, 37, 101, 13, 250, 7]
+    for n in parts + [1200 - sum(parts)]:
+        events = split.run(n * 1e-4).events
+    assert len(events) == len(whole) >= 11 and not any(e.missed for e in whole)
+    assert [e.as_dict() for e in events] == [e.as_dict() for e in whole]
+
+
 def test_a_stint_at_6000_rpm_leaves_the_3000_rpm_timing_as_it_was(paper):
     """3000 rpm, up to 6000 (1e5 rpm/s) for 20 cycles, where the closings' advance
     learns about -0.16 ms, and back: with the advance one number the first closings
     back at 3000 rpm came 1.6-3.8 deg late until it was learnt again (PID, nominal,
     sensors); as a map over the speed they are on time at once (within 1.1 deg, from
-    the first). (An opening at the start of the deceleration fails its catch, before
-    and after this change: noted, not mended.)"""
+    the first), none missed on the way."""
     sim = bench(paper, 'pid', EngineSettings(rpm=3000.0))
     sim.run(cycles_duration(6, 3000.0))
     sim.reference.update(rpm=6000.0, rpm_ramp=1e5)
@@ -653,8 +667,9 @@ def test_a_stint_at_6000_rpm_leaves_the_3000_rpm_timing_as_it_was(paper):
     sim.reference.update(rpm=3000.0, rpm_ramp=1e5)
     n0 = len(sim.trace.events)
     sim.run(cycles_duration(6, 3000.0))
+    assert not any(e.missed for e in sim.trace.events)
     closings = [e for e in sim.trace.events[n0:] if e.kind == 'closing']
-    assert len(closings) >= 5 and not any(e.missed for e in closings)
+    assert len(closings) >= 5
     assert max(abs(e.timing_error_deg) for e in closings) < 1.5
 
 

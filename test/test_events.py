@@ -173,3 +173,4 @@ def test_totals_one_event_at_a_time_equal_the_summary_of_the_list():
     assert by_list['missed_catches'] == 1 and by_list['max_abs_timing_error_deg'] == 8
     assert by_list['p95_landing_velocity_m_s'] == pytest.approx(0.765)
     assert len(totals.values['seating_velocity']) == 2
+

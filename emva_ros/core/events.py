@@ -31,6 +31,7 @@ definitions are in msg_docs/valve_events.md):
 """
 from __future__ import annotations
 
+import copy
 import math
 from array import array
 from collections import deque
@@ -179,6 +180,18 @@ class EventDetector:
     def flush(self) -> list[ValveEvent]:
         """Close the record in progress (end of run)."""
         return [self._close(self.prev)] if self.current is not None and self.prev else []
+
+    def peek(self) -> list[ValveEvent]:
+        """The record in progress as it would close now (a copy: the record goes on, and
+        a transition still in flight is not called a failed catch when it lands)."""
+        current, mark = self.current, self.mark
+        if current is None:
+            return []
+        self.current = copy.copy(current)
+        try:
+            return self.flush()
+        finally:
+            self.current, self.mark = current, mark
 
     def _track(self, ev: ValveEvent, s: Sample, impacts: Iterable[Impact]) -> None:
         opening = ev.kind == 'opening'

@@ -89,6 +89,10 @@ class Rig:
         """End of run: close the event record in progress."""
         return self.detector.flush()
 
+    def peek(self) -> list[ValveEvent]:
+        """The event record in progress as it would close now; it goes on."""
+        return self.detector.peek()
+
 
 def sample(plant: Plant, s: Signals, ref: ReferenceSample) -> Sample:
     """The event detector's sample from plant signals ``s`` and the reference ``ref`` read

@@ -61,6 +61,7 @@ class Simulation:
         self.plant, self.controller, self.reference = plant, controller, reference
         self.sensing = sensing
         self.trace = Trace()
+        self._provisional: list[ValveEvent] = []  # run's peek at the record in progress
         self.rig = Rig(plant, sensors)
         self.oracle = OracleEstimator()
         self.observer = Observer(controller.p, plant.period, sensors, observer)
@@ -80,6 +81,7 @@ class Simulation:
 
     def step(self) -> None:
         """One control period: reference, controller, plant; append a trace row."""
+        self._take_back()
         pl = self.plant
         ref = self.reference.sample()
         m = self.estimate()
@@ -97,11 +99,23 @@ class Simulation:
                                 now.crank_deg, now.lift, now.valve_open, now.cylinder_pressure,
                                 *pl.energy, sensed, m.x_a, m.v_a))
 
+    def _take_back(self) -> None:
+        """Drop the last run's provisional close of the record in progress."""
+        if self._provisional:
+            del self.trace.events[-len(self._provisional):]
+            self._provisional = []
+
     def run(self, duration: float) -> Trace:
-        """Step for ``duration`` seconds of simulated time; close the last event."""
+        """Step for ``duration`` seconds of simulated time; the trace's events end with
+        the record in progress as it would close now (``Rig.peek``). It is provisional: a
+        later ``step`` takes it back and goes on with the record, so a run split in parts
+        scores what one run would (closed for good, a flight in progress at a part's end
+        was a failed catch)."""
         for _ in range(int(round(duration / self.plant.period))):
             self.step()
-        self.trace.events.extend(self.rig.close())
+        self._take_back()
+        self._provisional = self.rig.peek()
+        self.trace.events.extend(self._provisional)
         return self.trace
 
 
