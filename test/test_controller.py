@@ -653,6 +653,22 @@ def test_a_run_split_in_parts_scores_what_one_run_scores(paper):
     assert [e.as_dict() for e in events] == [e.as_dict() for e in whole]
 
 
+def test_a_release_within_the_control_period_takes_its_rounding_off_the_timing(paper):
+    """A release falls on a control period: up to half of one (0.9 crank deg at 3000
+    rpm) off its instant, and the timing errors spread over that (PID, nominal, sensors,
+    cycles 3-10: up to about 0.4 deg). With release_subperiod the holding coil is held
+    over the fraction of the period before the instant (its two voltages mixed, as a
+    PWM duty): within about 0.2 deg, none missed."""
+    worst = {}
+    for sub in (False, True):
+        sim = bench(paper, 'pid', EngineSettings(rpm=3000.0),
+                    settings=ControllerSettings(release_subperiod=sub))
+        events = [e for e in sim.run(cycles_duration(10, 3000.0)).events if e.cycle >= 3]
+        assert len(events) >= 14 and not any(e.missed for e in events)
+        worst[sub] = max(abs(e.timing_error_deg) for e in events)
+    assert worst[False] > 0.3 and worst[True] < 0.6 * worst[False], worst
+
+
 def test_a_stint_at_6000_rpm_leaves_the_3000_rpm_timing_as_it_was(paper):
     """3000 rpm, up to 6000 (1e5 rpm/s) for 20 cycles, where the closings' advance
     learns about -0.16 ms, and back: with the advance one number the first closings

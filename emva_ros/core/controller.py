@@ -11,7 +11,9 @@ Structure (as ros2_control's controller manager: one interface, switched between
   plan law adds what it learnt of its lead error, ``lead_learning``), corrected by the
   holding coil's present flux (``release_shift``: a release soon after a landing starts
   sooner) and by the measured supply (``supply_delay``), so that the lift crosses 50 % at
-  the requested crank angle; without a reference it follows the open command. Between
+  the requested crank angle; without a reference it follows the open command. A release
+  falls on the nearest control period, or with ``release_subperiod`` at its instant
+  within the period (the holding coil held over the fraction before it). Between
   flights the law is told which of its plans fit the event at the engine's speed
   (``law.quick_for``: the soft plans, or above about 4000 rpm on the paper's actuator the
   quick ones).
@@ -94,6 +96,8 @@ class ValveController:
         self.holding_flux: float | None = None  # estimated flux of the holding coil [Wb]
         self._hold_flux = (-1.0, 0.0)  # (hold current [A], its settled flux [Wb])
         self.supply = p.coil.supply_voltage  # measured supply [V] (the model's if none)
+        # (direction, fraction of the period still held) of a release within this period
+        self._mix: tuple[int, float] | None = None
 
     def _make_law(self, name: str, settings: ControllerSettings,
                   ready: bool = True) -> FlightLaw:
@@ -181,6 +185,12 @@ class ValveController:
             gu, gl = gap_u, gap_l
         vu = self._flux_voltage(iu, gu, m.current_upper, m.flux_upper)
         vl = self._flux_voltage(il, gl, m.current_lower, m.flux_lower)
+        if self._mix is not None:  # released within this period (release_subperiod)
+            (d, phi), self._mix = self._mix, None
+            if d > 0:
+                vu += phi * (self._flux_voltage(hold, 0.0, m.current_upper, m.flux_upper) - vu)
+            else:
+                vl += phi * (self._flux_voltage(hold, 0.0, m.current_lower, m.flux_lower) - vl)
         return vu, vl
 
     def timing_problem(self, engine: EngineSettings, rpm: float) -> str | None:
@@ -198,9 +208,11 @@ class ValveController:
                 + self.release_shift(direction))
 
     def lead_deg(self, direction: int, rpm: float) -> float:
-        """Crank degrees by which a transition is released before its requested angle
-        (``lead``, centred in the control period that releases it)."""
-        return 6.0 * rpm * (self.lead(direction) + 0.5 * self.period)
+        """Crank degrees by which a transition's command comes before its requested angle:
+        ``lead`` and half a period (released in the nearest control period), or with
+        ``release_subperiod`` a whole one (in the period that holds the instant, at it)."""
+        slack = 1.0 if self.settings.release_subperiod else 0.5
+        return 6.0 * rpm * (self.lead(direction) + slack * self.period)
 
     def release_shift(self, direction: int) -> float:
         """How much later [s] than from a settled hold the armature starts to move if
@@ -254,13 +266,13 @@ class ValveController:
     def _advance_phase(self, m: Measurement, valve_open: bool,
                        ref: ReferenceSample | None) -> None:
         if self.flight is not None:
-            self._fly(m, valve_open)
+            self._follow(m, valve_open)
         if self.phase == 'closed' and valve_open:
             self._start(m, +1, 'opening', ref)
         elif self.phase == 'open' and not valve_open:
             self._start(m, -1, 'closing', ref)
 
-    def _fly(self, m: Measurement, valve_open: bool) -> None:
+    def _follow(self, m: Measurement, valve_open: bool) -> None:
         """Follow the flight in progress; end it at its face (captured: at contact, or
         within ``CONTACT_BAND`` when the other transition is due) or at its timeout."""
         f = self.flight
@@ -289,7 +301,13 @@ class ValveController:
             ahead = (target - ref.crank_deg + 0.5 * CYCLE_DEG) % CYCLE_DEG - 0.5 * CYCLE_DEG
             t_event = m.t + ahead / (6.0 * max(ref.rpm, 1e-9))
         lead = math.nan if t_event is None else self.lead(direction)  # timed by the engine
-        flight = Flight(m.t, direction, t_event, supply=self.supply, lead=lead,
+        t0 = m.t
+        if self.settings.release_subperiod and t_event is not None:
+            # the fraction of this period before the release instant is still held (the
+            # holding coil's voltages mixed as a PWM duty): the flight starts there
+            phi = min(max((t_event - lead - m.t) / self.period, 0.0), 1.0)
+            t0, self._mix = m.t + phi * self.period, (direction, phi)
+        flight = Flight(t0, direction, t_event, supply=self.supply, lead=lead,
                         rpm=math.nan if ref is None else ref.rpm)
         flight.on_time = t_event is not None and t_event - m.t >= lead - 1.5 * self.period
         self.phase, self.flight = phase, flight

@@ -237,6 +237,14 @@ class ControllerSettings:
                                    'estimated 50 % crossing against the lead predicted at '
                                    'its release) taken into the release advance, a map '
                                    'over engine speed (0: off)')
+    # the coil drivers switch within a period (PWM): a release needs not wait for the next
+    # control period (+-1.8 crank deg at 6000 rpm). Opt-in: on 30 drawn actuators it
+    # failed more catches for PID and the plan alone (docs: README, timing)
+    release_subperiod: bool = setting(False, name='release_subperiod',
+                                      doc='release at the timed instant within the control '
+                                      'period (the holding coil held over the fraction '
+                                      'before it, as a PWM duty); off: on the nearest '
+                                      'period')
     blend_time: float = setting(1e-3, 's', 1e-5, 0.1, doc='bumpless blend after a law swap')
 
     def __post_init__(self) -> None:
