@@ -170,7 +170,9 @@ def test_live_controller_swap_through_the_parameter_service(make_bench):
     assert result.successful
     t_set = bench.plant.sim_time
     t_lqr = applied('lqr')
-    assert t_lqr - t_set < 1e-3  # plans shared with pid: ready within a millisecond
+    # plans shared with pid: ready within a few periods (1.1 ms once in a loaded full
+    # suite); a re-plan steps 100-260 periods meanwhile (test below), 10-26 ms
+    assert t_lqr - t_set < 5e-3
     assert ctl.phase == 'opening' and ctl.blend is not None  # mid-flight: blended
     run_until(2.0)
     fly('closing')
