@@ -166,13 +166,12 @@ def test_live_controller_swap_through_the_parameter_service(make_bench):
 
     run_until(1.0)
     fly('opening')
+    from emva_ros.core import plan
+    searched = plan._plan.cache_info().misses
     result = set_type('lqr')
     assert result.successful
-    t_set = bench.plant.sim_time
     t_lqr = applied('lqr')
-    # plans shared with pid: ready within a few periods (1.1 ms once in a loaded full
-    # suite); a re-plan steps 100-260 periods meanwhile (test below), 10-26 ms
-    assert t_lqr - t_set < 5e-3
+    assert plan._plan.cache_info().misses == searched  # the plans pid flies: not searched
     assert ctl.phase == 'opening' and ctl.blend is not None  # mid-flight: blended
     run_until(2.0)
     fly('closing')
