@@ -435,12 +435,14 @@ def pid_gains(p: PlantParams, s: ControllerSettings) -> tuple[float, float, floa
     filter). By default the integral corner sits at a quarter of the crossover (15 Hz, a
     10.6 ms time constant), slow beside a 6 ms flight: the lag behind the plan builds
     little pull within it. Measured through the sensors at 3000 rpm, 10 scored cycles,
-    ``pid.integral`` 0.25 / 0.5 / 1: nominal landing p95 0.196 / 0.189 / 0.202 m/s; the
-    factors (80-100 % supply x -40, 0, +40 N) 25 / 13 / 22 failed of 126 (1: 10 of 21 at
-    -40 N on the full supply); 30 drawn actuators 54 / 39 / 24 of 630; the grid's first 30
-    actuators (80 % supply, +-40 N) 347 / 273 / 196 of 630, at 6000 rpm 270 / 188 / 89.
-    0.5 is not the default yet: it lands harder at -40 N on the full supply (closings up
-    to 0.64 m/s in 5 cycles) and loses the release shift's gain at a fresh landing.
+    before the learnt lead, ``pid.integral`` 0.25 / 0.5 / 1: nominal landing p95 0.196 /
+    0.189 / 0.202 m/s; the factors (80-100 % supply x -40, 0, +40 N) 25 / 13 / 22 failed
+    of 126 (1: 10 of 21 at -40 N on the full supply); 30 drawn actuators 54 / 39 / 24 of
+    630; the grid's first 30 actuators (80 % supply, +-40 N) 347 / 273 / 196 of 630, at
+    6000 rpm 270 / 188 / 89. With it (0.25 / 0.5): factors 28 / 13, 30 drawn actuators
+    54 / 42 (6000 rpm 18 / 21), the grid's first 30 at 3000 rpm 351 / 304, at 6000 257 /
+    216. 0.5 is not the default yet: at -40 N on the full supply its closings land harder
+    and fail (over four noise seeds 1 of 24, up to 0.64 m/s; none, up to 0.39, at 0.25).
     ``paper``: eq (28) on the position error in time, with ``pid.kp``, ``pid.ki``,
     ``pid.kd`` (the printed gains by default)."""
     if s.pid_gain_source == 'paper':
