@@ -176,13 +176,8 @@ class OpenLoopLaw(FlightLaw):
 
 def hat_weights(rpm: float) -> np.ndarray:
     """The weights by which ``np.interp`` reads ``ADVANCE_RPM``'s breakpoints at ``rpm``
-    (clamped to the map)."""
-    x = min(max(rpm, ADVANCE_RPM[0]), ADVANCE_RPM[-1])
-    i = min(int(np.searchsorted(ADVANCE_RPM, x, side='right')) - 1, len(ADVANCE_RPM) - 2)
-    f = (x - ADVANCE_RPM[i]) / (ADVANCE_RPM[i + 1] - ADVANCE_RPM[i])
-    w = np.zeros(len(ADVANCE_RPM))
-    w[i], w[i + 1] = 1.0 - f, f
-    return w
+    (clamped to the map): np.interp itself, of each breakpoint's unit vector."""
+    return np.array([np.interp(rpm, ADVANCE_RPM, unit) for unit in np.eye(len(ADVANCE_RPM))])
 
 
 class PlanLaw(FlightLaw):
@@ -554,8 +549,8 @@ class LearningLaw(LqrLaw):
       seating and seating_factors: 8 failed catches of 126 against 2, and 94 of 378
       against 86).
 
-    with the release advance every plan law learns (``PlanLaw``). An update that is not
-    finite or leaves its bounds falls back to the last good state (counted in
+    It learns the release advance as every plan law does (``PlanLaw``). An update that is
+    not finite or leaves its bounds falls back to the last good state (counted in
     ``resets``)."""
 
     name = 'learning'
