@@ -33,6 +33,19 @@ def test_the_observer_tracks_the_flight_through_the_default_sensors(paper):
     assert np.sqrt(np.mean(ev ** 2)) < 0.1
 
 
+def test_the_process_noise_is_a_force_over_a_period(paper):
+    """accel_noise is a force [N] acting for one period (velocity kick f T / m): a
+    believable one (30 N, the disturbance's rate 1e3 N/s^0.5) smooths the velocity
+    estimate in flight to well below the default's, which trusts the reading (3e5 N: its
+    velocity is the reading's difference, about 0.05 m/s rms). Read as a velocity's
+    variance, (f / m)^2 made both filters that one."""
+    from emva_ros.core.observer import ObserverSettings
+    believable = ObserverSettings(accel_noise=30.0, force_noise=1e3)
+    rms = [np.sqrt(np.mean(flight_errors(bench(paper, 'pid', observer=o))[1] ** 2))
+           for o in (ObserverSettings(), believable)]
+    assert rms[0] > 0.03 and rms[1] < 0.6 * rms[0]
+
+
 def test_ideal_sensors_make_the_estimate_follow_the_truth(paper):
     ex, ev = flight_errors(bench(paper, 'pid', sensing='sensors',
                                  sensors=SensorSettings(ideal=True)))

@@ -54,7 +54,10 @@ class ObserverSettings:
                                      'while holding')
     force_noise: float = setting(2e4, 'N/s^0.5', 1.0, 1e8, name='observer.force_noise',
                                  doc='Kalman design: rate noise of the disturbance force')
-    accel_noise: float = setting(30.0, 'N', 0.0, 1e6, name='observer.accel_noise',
+    # 3e5 N: the design trusts the position reading (its velocity is the reading's
+    # difference, about 0.05 m/s rms at the default sensor). A believable force (30 N, with
+    # force_noise 1e3) halves the estimate's errors but stalls LQR openings (README)
+    accel_noise: float = setting(3e5, 'N', 0.0, 1e7, name='observer.accel_noise',
                                  doc='Kalman design: unmodelled force on each mass per period')
     offset_time: float = setting(0.01, 's', 1e-4, 100.0, name='observer.offset_time',
                                  doc='position sensor offset: time constant of its '
@@ -95,7 +98,9 @@ def kalman_gain(p: PlantParams, period: float, sensor: SensorSettings,
     c[0, 5 + d] = 1.0
     m = p.mechanics
     q = np.zeros((n, n))
-    q[2, 2], q[3, 3] = (s.accel_noise / m.m_a) ** 2, (s.accel_noise / m.m_v) ** 2
+    # a force f for one period changes a mass's velocity by f T / m
+    q[2, 2] = (s.accel_noise * period / m.m_a) ** 2
+    q[3, 3] = (s.accel_noise * period / m.m_v) ** 2
     q[4, 4] = s.force_noise ** 2 * period
     noise = math.hypot(sensor.position_noise, sensor.position_quantum / math.sqrt(12.0))
     r = np.array([[max(noise, 1e-7) ** 2]])
