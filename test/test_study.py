@@ -123,10 +123,11 @@ def test_a_point_with_the_oracle_model_plans_on_the_actuator_on_the_stand():
     assert err.value.key == 'grid.model' and 'not one of' in err.value.reason
 
 
-def event(cycle, landing, seating=None, missed=False, timing=1.0):
+def event(cycle, landing, seating=None, missed=False, timing=1.0, bounce=0.0):
     return {'cycle': cycle, 'kind': 'opening', 'landing_velocity': landing,
             'seating_velocity': seating, 'transition_time': 3e-3, 'timing_error_deg': timing,
-            'energy': 1.0, 'missed': missed, 'face_bounces': 0, 'seat_bounces': 1}
+            'energy': 1.0, 'missed': missed, 'face_bounces': 0, 'seat_bounces': 1,
+            'face_bounce_height': bounce}
 
 
 def test_figures_skip_the_warmup_and_count_every_failure():
@@ -138,6 +139,17 @@ def test_figures_skip_the_warmup_and_count_every_failure():
     assert f['seating_max_m_s'] == 0.2
     assert f['timing_max_deg'] == 4.0  # |timing error|
     assert f['energy_per_cycle_j'] == 1.5 and f['seat_bounces'] == 3
+
+
+def test_a_chattering_hold_shows_in_the_bounce_height_not_only_the_count():
+    """One bounce per event either way; the hold that chatters 0.4 mm off its face is told
+    apart by the events' face bounce height (p95, in mm)."""
+    quiet = [event(k, 0.1, bounce=2e-5) for k in range(20)]
+    chatter = [event(k, 0.1, bounce=4e-4 if k % 2 else 2e-5) for k in range(20)]
+    f = [figures(e, warmup=0, cycles=20, keep=FIGURES) for e in (quiet, chatter)]
+    assert f[0]['face_bounces'] == f[1]['face_bounces']
+    assert f[0]['face_bounce_p95_mm'] == pytest.approx(0.02)
+    assert f[1]['face_bounce_p95_mm'] == pytest.approx(0.4)
 
 
 def test_a_point_that_raises_is_recorded_and_the_study_goes_on(tmp_path):

@@ -213,14 +213,16 @@ def from_row(e: dict[str, Any]) -> dict[str, Any]:
             'transition_time': None if ms is None else ms * 1e-3,
             'landing_velocity': e['landing_velocity_m_s'],
             'seating_velocity': e['seating_velocity_m_s'], 'face_bounces': e['face_bounces'],
-            'seat_bounces': e['seat_bounces'], 'energy': e['energy_j'], 'missed': e['missed']}
+            'seat_bounces': e['seat_bounces'], 'energy': e['energy_j'], 'missed': e['missed'],
+            'face_bounce_height': e['face_bounce_height_m']}
 
 
 def figures(events: list[dict[str, Any]], warmup: int, cycles: int,
             keep: tuple[str, ...]) -> dict[str, Any]:
     """A point's figures from its valve events after ``warmup`` cycles: median, p95 and
     max of landing and seating speed [m/s], 5-95 % time [ms] and |timing error| [deg];
-    energy per cycle [J], failed catches, events and bounces."""
+    energy per cycle [J], failed catches, events and bounces, and the p95 of the events'
+    face bounce height [mm] (a hold that chatters shows there, not in the count)."""
     first = min((e['cycle'] for e in events), default=0) + warmup
     scored = [e for e in events if e['cycle'] >= first]
 
@@ -239,4 +241,5 @@ def figures(events: list[dict[str, Any]], warmup: int, cycles: int,
     out['events'] = len(scored)
     out['face_bounces'] = sum(e.get('face_bounces') or 0 for e in scored)
     out['seat_bounces'] = sum(e.get('seat_bounces') or 0 for e in scored)
+    out['face_bounce_p95_mm'] = percentile(values('face_bounce_height', 1e3), 95)
     return {k: out[k] for k in keep}

@@ -91,13 +91,15 @@ SUMMARY = (  # (column, figure of each point, statistic over the points)
     ('landing max', 'landing_max_m_s', 100), ('seating median', 'seating_median_m_s', 50),
     ('seating p95', 'seating_p95_m_s', 95), ('seating max', 'seating_max_m_s', 100),
     ('5-95 % p95 [ms]', 'transition_p95_ms', 95), ('timing p95 [deg]', 'timing_p95_deg', 95),
+    ('face bounce p95 [mm]', 'face_bounce_p95_mm', 95),
     ('energy [J/cycle]', 'energy_per_cycle_j', 50))
 
 
 def group_summary(frame: Any, by: list[str]) -> Any:
     """Per group of ``by``: points; landing and seating speed [m/s] as the median over the
     points of each point's median, the 95th percentile of each point's p95 and the largest
-    maximum; 5-95 % time and |timing error| (p95 of the points' p95), energy per cycle
+    maximum; 5-95 % time, |timing error| and face bounce height (p95 of the points'
+    p95), energy per cycle
     (median); failed catches of all events, and the points with one."""
     import pandas as pd
     ok = frame[frame['error'].isna()]
@@ -189,8 +191,10 @@ def write_report(rows: dict[int, dict[str, Any]], study: Study, folder: Path) ->
         lines += [f'## By {", ".join(by)}', '',
                   'Landing and seating speed [m/s]: median = the median over the group\'s '
                   'points of each point\'s median, p95 = the 95th percentile of each '
-                  'point\'s p95, max = the largest; 5-95 % time and |timing error|: p95 of '
-                  'the points\' p95; energy: median; failed catches: of all scored events.',
+                  'point\'s p95, max = the largest; 5-95 % time, |timing error| and face '
+                  'bounce height (the largest separation from the target face after the '
+                  'first contact, per event): p95 of the points\' p95; energy: median; '
+                  'failed catches: of all scored events.',
                   '']
         g = group_summary(frame, by)
         lines += markdown_table(g, list(g.columns)) + ['']

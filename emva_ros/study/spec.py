@@ -78,7 +78,8 @@ STAT = ('median', 'p95', 'max')
 FIGURES = tuple(  # per point; landing/seating in m/s, transition in ms, timing in deg
     [f'{k}_{s}_{u}' for k, u in (('landing', 'm_s'), ('seating', 'm_s'),
                                  ('transition', 'ms'), ('timing', 'deg')) for s in STAT]
-    + ['energy_per_cycle_j', 'failed_catches', 'events', 'face_bounces', 'seat_bounces'])
+    + ['energy_per_cycle_j', 'failed_catches', 'events', 'face_bounces', 'seat_bounces',
+       'face_bounce_p95_mm'])
 
 
 class StudyError(ValueError):
