@@ -100,6 +100,24 @@ def test_only_separations_a_sensor_resolves_count_as_bounces():
     assert ev.face_bounces == 1 and ev.face_bounce_height == pytest.approx(2 * BOUNCE_HEIGHT)
 
 
+def test_a_departure_no_contact_ends_is_not_a_bounce():
+    """Held with micro-contacts (every 0.2 ms, so the record stays open) until the
+    armature leaves for good, 0.3 mm: the bounce height is that of the bounces between
+    contacts, not the departure."""
+    det = EventDetector(LIFT)
+    events = []
+    for k in range(1200):
+        t = k * DT
+        contact = k == 620 or (620 < k < 1000 and k % 20 == 0)
+        imps = [Impact(t, 'lower_pole', 0.5 if k == 620 else 0.01)] if contact else []
+        gap = 3e-4 * (k - 1000) / 200 if k >= 1000 else (2e-6 if k % 20 == 10 else 0.0)
+        events += det.update(sample(t, LIFT if t > 2e-3 else 0.0, t >= 1e-3,
+                                    gap_lower=gap if k >= 620 else 1e-3), imps)
+    events += det.flush()
+    ev, = events
+    assert ev.face_bounce_height == pytest.approx(2e-6) and ev.face_bounces == 0
+
+
 def test_seat_bounces_are_counted_on_closing():
     det = EventDetector(LIFT)
     events = []

@@ -17,7 +17,9 @@ definitions are in msg_docs/valve_events.md):
 * ``seating_velocity`` (closings): the valve's approach speed at its first seat contact.
 * ``face_bounces`` / ``seat_bounces``: new contacts after a separation of at least
   ``BOUNCE_HEIGHT`` seen in the period samples; ``face_bounce_height`` /
-  ``seat_bounce_height`` the largest separation after the first contact.
+  ``seat_bounce_height`` the largest separation between two contacts, or still open but
+  turned back toward the face when the record closes ``settle`` after its last contact
+  (the next transition's departure, which no contact ends, is not a bounce).
 * ``energy`` (electrical input, integral of V i of both coils), ``copper_loss`` (R i^2),
   ``magnet_work`` (the magnets' pull times the armature's speed), from the previous
   record's close (the run's start for the first) to this one's: every joule of the run is
@@ -160,7 +162,7 @@ class EventDetector:
         if cur is not None:
             self._track(cur, s, impacts)
             if cur._last_contact is not None and s.t - cur._last_contact >= self.settle:
-                done.append(self._close(s))
+                done.append(self._close(s, settled=True))
         self.history.append(s)
         self.prev = s
         return done
@@ -211,14 +213,16 @@ class EventDetector:
             if imp.surface == target:
                 if ev.landing_velocity is None:
                     ev.landing_velocity, ev.arrival_time = imp.speed, imp.time
-                elif ev._face_away >= BOUNCE_HEIGHT:
-                    ev.face_bounces += 1
+                else:
+                    ev.face_bounces += int(ev._face_away >= BOUNCE_HEIGHT)
+                    ev.face_bounce_height = max(ev.face_bounce_height, ev._face_away)
                 ev._face_away, ev._last_contact = 0.0, imp.time
             elif imp.surface == 'seat' and not opening:
                 if ev.seating_velocity is None:
                     ev.seating_velocity, ev.seating_time = imp.speed, imp.time
-                elif ev._seat_away >= BOUNCE_HEIGHT:
-                    ev.seat_bounces += 1
+                else:
+                    ev.seat_bounces += int(ev._seat_away >= BOUNCE_HEIGHT)
+                    ev.seat_bounce_height = max(ev.seat_bounce_height, ev._seat_away)
                 ev._seat_away = 0.0
         if ev._start_gap is None:
             ev._start_gap = gap
@@ -228,10 +232,8 @@ class EventDetector:
                 ev._turned_back = ev._least_gap
         else:
             ev._face_away = max(ev._face_away, gap)
-            ev.face_bounce_height = max(ev.face_bounce_height, gap)
         if ev.seating_velocity is not None:
             ev._seat_away = max(ev._seat_away, s.lift)
-            ev.seat_bounce_height = max(ev.seat_bounce_height, s.lift)
         catching = s.current_lower if opening else s.current_upper
         ev.peak_current = max(ev.peak_current, catching)
         ev.holding_current = catching
@@ -243,9 +245,21 @@ class EventDetector:
         """How far the transition has come: lift / full (opening), 1 - that (closing)."""
         return s.lift / self.full if opening else 1.0 - s.lift / self.full
 
-    def _close(self, s: Sample) -> ValveEvent:
+    def _close(self, s: Sample, settled: bool = False) -> ValveEvent:
+        """Close the record at ``s``; ``settled``: ``settle`` after its last contact, so a
+        separation still in progress that has turned back toward its face (no contact for
+        that long: a hold that chatters) is a bounce too; one still widening is the next
+        transition's departure."""
         ev, self.current = self.current, None
         assert ev is not None, 'no record in progress'
+        if settled:
+            gap = s.gap_lower if ev.kind == 'opening' else s.gap_upper
+            if ev._face_away - gap >= BOUNCE_HEIGHT:
+                ev.face_bounces += int(ev._face_away >= BOUNCE_HEIGHT)
+                ev.face_bounce_height = max(ev.face_bounce_height, ev._face_away)
+            if ev.seating_velocity is not None and ev._seat_away - s.lift >= BOUNCE_HEIGHT:
+                ev.seat_bounces += int(ev._seat_away >= BOUNCE_HEIGHT)
+                ev.seat_bounce_height = max(ev.seat_bounce_height, ev._seat_away)
         self.mark = (s.energy, s.copper_loss, s.magnet_work)
         if ev.landing_velocity is None:
             ev.missed, ev.failure = True, 'no contact with the target face'
