@@ -214,15 +214,15 @@ class EventDetector:
                 if ev.landing_velocity is None:
                     ev.landing_velocity, ev.arrival_time = imp.speed, imp.time
                 else:
-                    ev.face_bounces += int(ev._face_away >= BOUNCE_HEIGHT)
-                    ev.face_bounce_height = max(ev.face_bounce_height, ev._face_away)
+                    ev.face_bounces, ev.face_bounce_height = _ended(
+                        ev.face_bounces, ev.face_bounce_height, ev._face_away)
                 ev._face_away, ev._last_contact = 0.0, imp.time
             elif imp.surface == 'seat' and not opening:
                 if ev.seating_velocity is None:
                     ev.seating_velocity, ev.seating_time = imp.speed, imp.time
                 else:
-                    ev.seat_bounces += int(ev._seat_away >= BOUNCE_HEIGHT)
-                    ev.seat_bounce_height = max(ev.seat_bounce_height, ev._seat_away)
+                    ev.seat_bounces, ev.seat_bounce_height = _ended(
+                        ev.seat_bounces, ev.seat_bounce_height, ev._seat_away)
                 ev._seat_away = 0.0
         if ev._start_gap is None:
             ev._start_gap = gap
@@ -255,11 +255,11 @@ class EventDetector:
         if settled:
             gap = s.gap_lower if ev.kind == 'opening' else s.gap_upper
             if ev._face_away - gap >= BOUNCE_HEIGHT:
-                ev.face_bounces += int(ev._face_away >= BOUNCE_HEIGHT)
-                ev.face_bounce_height = max(ev.face_bounce_height, ev._face_away)
+                ev.face_bounces, ev.face_bounce_height = _ended(
+                    ev.face_bounces, ev.face_bounce_height, ev._face_away)
             if ev.seating_velocity is not None and ev._seat_away - s.lift >= BOUNCE_HEIGHT:
-                ev.seat_bounces += int(ev._seat_away >= BOUNCE_HEIGHT)
-                ev.seat_bounce_height = max(ev.seat_bounce_height, ev._seat_away)
+                ev.seat_bounces, ev.seat_bounce_height = _ended(
+                    ev.seat_bounces, ev.seat_bounce_height, ev._seat_away)
         self.mark = (s.energy, s.copper_loss, s.magnet_work)
         if ev.landing_velocity is None:
             ev.missed, ev.failure = True, 'no contact with the target face'
@@ -273,6 +273,12 @@ class EventDetector:
         if ev._deg50 is not None:
             ev.timing_error_deg = (ev._deg50 - ev.requested_deg + 360.0) % 720.0 - 360.0
         return ev
+
+
+def _ended(bounces: int, height: float, away: float) -> tuple[int, float]:
+    """A record's bounce count and height after a separation of ``away`` [m] from a face
+    or the seat has ended: a bounce if a position sensor resolves it (``BOUNCE_HEIGHT``)."""
+    return bounces + int(away >= BOUNCE_HEIGHT), max(height, away)
 
 
 def crossing(t0: float, f0: float, t1: float, f1: float, level: float) -> float:

@@ -99,8 +99,8 @@ def group_summary(frame: Any, by: list[str]) -> Any:
     """Per group of ``by``: points; landing and seating speed [m/s] as the median over the
     points of each point's median, the 95th percentile of each point's p95 and the largest
     maximum; 5-95 % time, |timing error| and face bounce height (p95 of the points'
-    p95), energy per cycle
-    (median); failed catches of all events, and the points with one."""
+    p95), energy per cycle (median); failed catches of all events, and the points with
+    one."""
     import pandas as pd
     ok = frame[frame['error'].isna()]
     rows = []
@@ -192,8 +192,8 @@ def write_report(rows: dict[int, dict[str, Any]], study: Study, folder: Path) ->
                   'Landing and seating speed [m/s]: median = the median over the group\'s '
                   'points of each point\'s median, p95 = the 95th percentile of each '
                   'point\'s p95, max = the largest; 5-95 % time, |timing error| and face '
-                  'bounce height (the largest separation from the target face after the '
-                  'first contact, per event): p95 of the points\' p95; energy: median; '
+                  'bounce height (the largest separation from the target face between '
+                  'two contacts, per event): p95 of the points\' p95; energy: median; '
                   'failed catches: of all scored events.',
                   '']
         g = group_summary(frame, by)
