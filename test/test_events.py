@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from emva_ros.core.events import BOUNCE_HEIGHT, EventDetector, Sample, summarize
+from emva_ros.core.events import BOUNCE_HEIGHT, BOUNCE_WAIT, EventDetector, Sample, summarize
 from emva_ros.core.plant import Impact
 
 LIFT, DT, T_HALF = 6e-3, 1e-5, 5.2e-3  # full lift [m], sample step [s], half period [s]
@@ -192,3 +192,40 @@ def test_totals_one_event_at_a_time_equal_the_summary_of_the_list():
     assert by_list['p95_landing_velocity_m_s'] == pytest.approx(0.765)
     assert len(totals.values['seating_velocity']) == 2
 
+
+
+def test_a_bounce_longer_than_the_settle_time_is_counted():
+    """The armature leaves its face 0.3 ms after landing and is away 2 ms (longer than
+    the 1 ms settle), 0.2 mm at most: one bounce of 0.2 mm, whatever the settle time."""
+    det = EventDetector(LIFT)
+    events = []
+    for k in range(1400):
+        t = k * DT
+        imps = [Impact(t, 'lower_pole', 0.5 if k == 620 else 0.3)] if k in (620, 850) else []
+        gap = 2e-4 * math.sin(math.pi * (k - 650) / 200) if 650 <= k < 850 else 0.0
+        events += det.update(sample(t, LIFT if t > 2e-3 else 0.0, t >= 1e-3,
+                                    gap_lower=gap if k >= 620 else 1e-3), imps)
+    events += det.flush()
+    ev, = events
+    assert ev.face_bounces == 1 and ev.face_bounce_height == pytest.approx(2e-4)
+
+
+def test_a_valve_held_off_its_seat_closes_its_record_after_the_bounce_wait():
+    """Seated, then held 20 um off its seat (a lash: no bounce that turns back): the
+    record still closes, BOUNCE_WAIT after the last face contact, not at the next
+    command."""
+    det = EventDetector(LIFT)
+    closed_at = []
+    for k in range(2000):
+        t = k * DT
+        lift = LIFT if k < 200 else max(LIFT * (1 - (k - 200) / 300), 0.0)
+        if k >= 510:
+            lift = 2e-5
+        imps = [Impact(t, 'seat', 1.2)] if k == 500 else \
+            [Impact(t, 'upper_pole', 0.1)] if k == 600 else []
+        for ev in det.update(sample(t, lift, k < 100, gap_upper=0.0 if k >= 600 else 1e-3),
+                             imps):
+            closed_at.append((t, ev))
+    (t, ev), = [c for c in closed_at if c[1].kind == 'closing']
+    assert t == pytest.approx(600 * DT + BOUNCE_WAIT, abs=2 * DT)
+    assert ev.seat_bounces == 0

@@ -18,8 +18,8 @@ definitions are in msg_docs/valve_events.md):
 * ``face_bounces`` / ``seat_bounces``: new contacts after a separation of at least
   ``BOUNCE_HEIGHT`` seen in the period samples; ``face_bounce_height`` /
   ``seat_bounce_height`` the largest separation between two contacts, or still open but
-  turned back toward the face when the record closes ``settle`` after its last contact
-  (the next transition's departure, which no contact ends, is not a bounce).
+  turned back toward the face when the record closes (``settle`` or more after its last
+  contact); the next transition's departure, which no contact ends, is not a bounce.
 * ``energy`` (electrical input, integral of V i of both coils), ``copper_loss`` (R i^2),
   ``magnet_work`` (the magnets' pull times the armature's speed), from the previous
   record's close (the run's start for the first) to this one's: every joule of the run is
@@ -28,8 +28,9 @@ definitions are in msg_docs/valve_events.md):
   flight turned back before its first contact (its gap to the target face grew by more
   than ``TURN_BACK`` above the least gap reached: a catch the hold then pulls in is still
   a failed one); ``failure`` says which.
-* A record closes ``settle`` after the last target-face contact, or when the next one
-  opens.
+* A record closes ``settle`` after the last target-face contact (later if a separation
+  from the face or the seat has not turned back then: when it does, by ``BOUNCE_WAIT``
+  after the contact), or when the next one opens.
 """
 from __future__ import annotations
 
@@ -46,6 +47,8 @@ from emva_ros.core.plant import Impact
 
 BOUNCE_HEIGHT = 5e-6  # m: a separation a position sensor resolves (2.4 um quantum)
 DEPARTURE = 0.05  # of the full lift: a valve that has moved this far has begun its transition
+BOUNCE_WAIT = 5e-3  # s after its last contact: a record waits no longer for a bounce
+#                    to turn back (a valve held off its seat by a lash)
 HISTORY = 64  # periods of samples kept to find a departure's motion start
 TURN_BACK = 5e-5  # m: a flight that falls back this far short of the face has failed
 LEVELS = ((0.01, 'motion_start'), (0.05, 't5'), (0.5, 't50'), (0.95, 't95'))
@@ -161,7 +164,9 @@ class EventDetector:
         self.open_cmd = s.valve_open
         if cur is not None:
             self._track(cur, s, impacts)
-            if cur._last_contact is not None and s.t - cur._last_contact >= self.settle:
+            since = None if cur._last_contact is None else s.t - cur._last_contact
+            if since is not None and since >= self.settle and (
+                    since >= BOUNCE_WAIT or not _bouncing(cur, s)):
                 done.append(self._close(s, settled=True))
         self.history.append(s)
         self.prev = s
@@ -273,6 +278,18 @@ class EventDetector:
         if ev._deg50 is not None:
             ev.timing_error_deg = (ev._deg50 - ev.requested_deg + 360.0) % 720.0 - 360.0
         return ev
+
+
+def _bouncing(ev: ValveEvent, s: Sample) -> bool:
+    """Whether the armature is off the target face, or the valve off its seat, by a
+    resolved separation that has not yet turned back at ``s``: a bounce in progress, whose
+    record stays open until it turns back, its next contact comes, the next record opens
+    or ``BOUNCE_WAIT`` has passed since the last contact."""
+    gap = s.gap_lower if ev.kind == 'opening' else s.gap_upper
+    if gap >= BOUNCE_HEIGHT and ev._face_away - gap < BOUNCE_HEIGHT:
+        return True
+    return ev.seating_velocity is not None and s.lift >= BOUNCE_HEIGHT and \
+        ev._seat_away - s.lift < BOUNCE_HEIGHT
 
 
 def _ended(bounces: int, height: float, away: float) -> tuple[int, float]:
