@@ -778,3 +778,33 @@ def test_a_bounce_on_the_face_ends_the_flight_so_the_next_release_is_on_time(pap
     events = [e for e in trace.events if e.cycle >= 2]
     assert len(events) >= 12 and max(abs(e.timing_error_deg) for e in events) < 15.0
 
+
+
+def test_the_catch_guard_catches_where_pid_flights_stall(paper):
+    """On a drawn actuator (seed 4, the controller on the nominal model) every PID opening
+    stalls short of the face at 3000 rpm; with ``catch_guard`` the pull that gives back
+    the kinetic energy missing against the plan catches every one."""
+    from emva_ros.core.spread import load_design
+    design = load_design('paper.yaml')
+    missed = {}
+    for guard in (0.0, 0.5):
+        sim = bench(design.instance(4), 'pid', model=design.nominal,
+                    settings=ControllerSettings(catch_guard=guard))
+        events = sim.run(cycles_duration(4, 3000.0)).events
+        missed[guard] = sum(e.missed for e in events if e.kind == 'opening')
+    assert missed[0.0] >= 3 and missed[0.5] == 0
+
+
+def test_the_catch_guard_adds_pull_only_behind_the_plan(paper):
+    """The guard's pull is M (v_plan^2 - v^2) / (2 gap) toward the face when the armature
+    is slower than its plan there, nothing when it is faster."""
+    from emva_ros.core.flight import Measurement
+    from emva_ros.core.laws import PidLaw
+    law = PidLaw(paper, ControllerSettings(catch_guard=1.0), 1e-4)
+    half, mass = law.model.half, paper.mechanics.m_a + paper.mechanics.m_v
+    x = half - 1e-3  # 1 mm from the lower face, opening
+    row = (x, 1.0, 0.0, 0.0, 0.5)
+    slow = Measurement(0.0, x, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0, 0.0)
+    fast = Measurement(0.0, x, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert law.energy_pull(slow, row, +1) == pytest.approx(mass * (1.0 - 0.36) / 2e-3)
+    assert law.energy_pull(fast, row, +1) == 0.0

@@ -51,6 +51,8 @@ SUPPLY_MAP = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2)  # supply / the model's, at whi
 #                                    flights are flown (supply_map; interpolated between)
 RAMP_LEADS = (0.0, 1e-4, 2e-4, 3e-4, 5e-4, 8e-4)  # s: the plans' ramp advances tried there
 ADVANCE_RPM = np.linspace(0.0, 8000.0, 17)  # rpm: breakpoints of the learnt release advance
+GUARD_GAP = 3e-4  # m: the catch guard spreads a missing energy over at least this gap
+#                  (nearer the face the speed estimate's noise would make kilonewtons)
 SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
 REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves them this
 #                                    rest between landing and release (the engine's default)
@@ -404,12 +406,26 @@ class FeedbackLaw(PlanLaw):
         if self.path_domain and flight.shift is not None:
             self.lag += (m.v_a - row[1]) * self.period
         f = d * self.feedback(m, row, flight)  # feedback() is a downward force
+        if self.s.catch_guard > 0.0 and self.path_domain and flight.shift is not None:
+            f += self.s.catch_guard * self.energy_pull(m, row, d)
         if self.s.disturbance_rejection and m.x_v > self.model.seat + SEAT_BAND:
             # a force on the valve reaches the armature only while the valve is off its
             # seat: once seated the seat carries it, and cancelling it would brake the
             # armature's last millimetre into a turn-back
             f -= d * m.disturbance
         return f
+
+    def energy_pull(self, m: Measurement, row: Row, direction: int) -> float:
+        """Pull [N] toward the face that gives back, over the remaining gap (at least
+        ``GUARD_GAP``), the kinetic energy the moving mass lacks against the plan at its
+        position: M (v_plan^2 - v^2) / (2 gap), never negative (a flight ahead of its
+        plan is the feedback's to brake)."""
+        d, mech = direction, self.p.mechanics
+        v_plan, v = d * row[1], max(d * m.v_a, 0.0)
+        if v <= v_plan:
+            gap = max(self.model.half - d * m.x_a, GUARD_GAP)
+            return (mech.m_a + mech.m_v) * (v_plan * v_plan - v * v) / (2.0 * gap)
+        return 0.0
 
     def reference(self, m: Measurement, row: Row, flight: Flight) -> Row:
         """The reference the feedback tracks (the plan's row)."""
@@ -572,6 +588,18 @@ class LearningLaw(LqrLaw):
 
     def seat_pull(self, direction: int) -> float:
         return self.pull[direction]
+
+    def energy_pull(self, m: Measurement, row: Row, direction: int) -> float:
+        """Pull [N] toward the face that gives back, over the remaining gap (at least
+        ``GUARD_GAP``), the kinetic energy the moving mass lacks against the plan at its
+        position: M (v_plan^2 - v^2) / (2 gap), never negative (a flight ahead of its
+        plan is the feedback's to brake)."""
+        d, mech = direction, self.p.mechanics
+        v_plan, v = d * row[1], max(d * m.v_a, 0.0)
+        if v <= v_plan:
+            gap = max(self.model.half - d * m.x_a, GUARD_GAP)
+            return (mech.m_a + mech.m_v) * (v_plan * v_plan - v * v) / (2.0 * gap)
+        return 0.0
 
     def reference(self, m: Measurement, row: Row, flight: Flight) -> Row:
         d = flight.direction
