@@ -589,18 +589,6 @@ class LearningLaw(LqrLaw):
     def seat_pull(self, direction: int) -> float:
         return self.pull[direction]
 
-    def energy_pull(self, m: Measurement, row: Row, direction: int) -> float:
-        """Pull [N] toward the face that gives back, over the remaining gap (at least
-        ``GUARD_GAP``), the kinetic energy the moving mass lacks against the plan at its
-        position: M (v_plan^2 - v^2) / (2 gap), never negative (a flight ahead of its
-        plan is the feedback's to brake)."""
-        d, mech = direction, self.p.mechanics
-        v_plan, v = d * row[1], max(d * m.v_a, 0.0)
-        if v <= v_plan:
-            gap = max(self.model.half - d * m.x_a, GUARD_GAP)
-            return (mech.m_a + mech.m_v) * (v_plan * v_plan - v * v) / (2.0 * gap)
-        return 0.0
-
     def reference(self, m: Measurement, row: Row, flight: Flight) -> Row:
         d = flight.direction
         gap = self.model.half - d * m.x_a
