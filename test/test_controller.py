@@ -796,15 +796,19 @@ def test_the_catch_guard_catches_where_pid_flights_stall(paper):
 
 
 def test_the_catch_guard_adds_pull_only_behind_the_plan(paper):
-    """The guard's pull is M (v_plan^2 - v^2) / (2 gap) toward the face when the armature
-    is slower than its plan there, nothing when it is faster."""
+    """The guard's pull is M (v_plan^2 - (v + GUARD_BAND)^2) / (2 gap) toward the face
+    when the armature is slower than its plan there by more than GUARD_BAND, nothing
+    otherwise."""
     from emva_ros.core.flight import Measurement
-    from emva_ros.core.laws import PidLaw
+    from emva_ros.core.laws import GUARD_BAND, PidLaw
     law = PidLaw(paper, ControllerSettings(catch_guard=1.0), 1e-4)
     half, mass = law.model.half, paper.mechanics.m_a + paper.mechanics.m_v
     x = half - 1e-3  # 1 mm from the lower face, opening
     row = (x, 1.0, 0.0, 0.0, 0.5)
     slow = Measurement(0.0, x, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0, 0.0)
+    near = Measurement(0.0, x, 0.0, 1.0 - 0.5 * GUARD_BAND, 0.0, 0.0, 0.0, 0.0, 0.0)
     fast = Measurement(0.0, x, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0)
-    assert law.energy_pull(slow, row, +1) == pytest.approx(mass * (1.0 - 0.36) / 2e-3)
+    v = 0.6 + GUARD_BAND
+    assert law.energy_pull(slow, row, +1) == pytest.approx(mass * (1.0 - v * v) / 2e-3)
+    assert law.energy_pull(near, row, +1) == 0.0
     assert law.energy_pull(fast, row, +1) == 0.0

@@ -246,12 +246,13 @@ class ControllerSettings:
                                       'before it, as a PWM duty); off: on the nearest '
                                       'period')
     # catch before soft: a flight that falls behind its plan's energy gets the pull that
-    # restores it over the remaining gap. Opt-in: on the grid's first 30 actuators it
-    # halves PID's failed catches, but every law lands harder on the nominal (README)
+    # restores it over the remaining gap. Opt-in: measured on the robustness grid's
+    # conditions for every law, on the nominal and the spread alone for PID (README)
     catch_guard: float = setting(0.0, '1', 0.0, 10.0, name='catch_guard',
                                  doc='PID, LQR, learning: fraction of the kinetic energy '
                                  'missing against the plan at the armature\'s position '
-                                 'added as pull over the remaining gap (0: off)')
+                                 '(beyond 0.1 m/s) added as pull over the remaining gap '
+                                 '(0: off)')
     blend_time: float = setting(1e-3, 's', 1e-5, 0.1, doc='bumpless blend after a law swap')
 
     def __post_init__(self) -> None:

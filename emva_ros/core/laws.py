@@ -53,6 +53,8 @@ RAMP_LEADS = (0.0, 1e-4, 2e-4, 3e-4, 5e-4, 8e-4)  # s: the plans' ramp advances 
 ADVANCE_RPM = np.linspace(0.0, 8000.0, 17)  # rpm: breakpoints of the learnt release advance
 GUARD_GAP = 3e-4  # m: the catch guard spreads a missing energy over at least this gap
 #                  (nearer the face the speed estimate's noise would make kilonewtons)
+GUARD_BAND = 0.1  # m/s: the catch guard acts on a speed this far below the plan's: twice
+#                   the speed estimate's noise in flight (0.05 m/s rms, default sensors)
 SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
 REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves them this
 #                                    rest between landing and release (the engine's default)
@@ -418,11 +420,11 @@ class FeedbackLaw(PlanLaw):
     def energy_pull(self, m: Measurement, row: Row, direction: int) -> float:
         """Pull [N] toward the face that gives back, over the remaining gap (at least
         ``GUARD_GAP``), the kinetic energy the moving mass lacks against the plan at its
-        position: M (v_plan^2 - v^2) / (2 gap), never negative (a flight ahead of its
-        plan is the feedback's to brake)."""
+        position beyond the estimate's noise: M (v_plan^2 - (v + GUARD_BAND)^2) / (2 gap),
+        never negative (a flight ahead of its plan is the feedback's to brake)."""
         d, mech = direction, self.p.mechanics
-        v_plan, v = d * row[1], max(d * m.v_a, 0.0)
-        if v <= v_plan:
+        v_plan, v = d * row[1], max(d * m.v_a, 0.0) + GUARD_BAND
+        if v < v_plan:
             gap = max(self.model.half - d * m.x_a, GUARD_GAP)
             return (mech.m_a + mech.m_v) * (v_plan * v_plan - v * v) / (2.0 * gap)
         return 0.0
