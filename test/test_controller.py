@@ -779,7 +779,6 @@ def test_a_bounce_on_the_face_ends_the_flight_so_the_next_release_is_on_time(pap
     assert len(events) >= 12 and max(abs(e.timing_error_deg) for e in events) < 15.0
 
 
-
 def test_the_catch_guard_catches_where_pid_flights_stall(paper):
     """On a drawn actuator (seed 4, the controller on the nominal model) every PID opening
     stalls short of the face at 3000 rpm; with ``catch_guard`` the pull that gives back

@@ -193,7 +193,6 @@ def test_totals_one_event_at_a_time_equal_the_summary_of_the_list():
     assert len(totals.values['seating_velocity']) == 2
 
 
-
 def test_a_bounce_longer_than_the_settle_time_is_counted():
     """The armature leaves its face 0.3 ms after landing and is away 2 ms (longer than
     the 1 ms settle), 0.2 mm at most: one bounce of 0.2 mm, whatever the settle time."""

@@ -212,7 +212,7 @@ class EventDetector:
                     ev._deg50 = _interp_deg(prev, s, t)
         if ev.t5 is not None and ev.t95 is not None and ev.transition_time is None:
             ev.transition_time = abs(ev.t95 - ev.t5)
-        gap = s.gap_lower if opening else s.gap_upper
+        gap = _target_gap(ev, s)
         target = 'lower_pole' if opening else 'upper_pole'
         for imp in impacts:
             if imp.surface == target:
@@ -258,7 +258,7 @@ class EventDetector:
         ev, self.current = self.current, None
         assert ev is not None, 'no record in progress'
         if settled:
-            gap = s.gap_lower if ev.kind == 'opening' else s.gap_upper
+            gap = _target_gap(ev, s)
             if ev._face_away - gap >= BOUNCE_HEIGHT:
                 ev.face_bounces, ev.face_bounce_height = _ended(
                     ev.face_bounces, ev.face_bounce_height, ev._face_away)
@@ -280,12 +280,17 @@ class EventDetector:
         return ev
 
 
+def _target_gap(ev: ValveEvent, s: Sample) -> float:
+    """The armature's gap [m] to the face its record's transition goes to at ``s``."""
+    return s.gap_lower if ev.kind == 'opening' else s.gap_upper
+
+
 def _bouncing(ev: ValveEvent, s: Sample) -> bool:
     """Whether the armature is off the target face, or the valve off its seat, by a
     resolved separation that has not yet turned back at ``s``: a bounce in progress, whose
     record stays open until it turns back, its next contact comes, the next record opens
     or ``BOUNCE_WAIT`` has passed since the last contact."""
-    gap = s.gap_lower if ev.kind == 'opening' else s.gap_upper
+    gap = _target_gap(ev, s)
     if gap >= BOUNCE_HEIGHT and ev._face_away - gap < BOUNCE_HEIGHT:
         return True
     return ev.seating_velocity is not None and s.lift >= BOUNCE_HEIGHT and \
