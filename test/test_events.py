@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from emva_ros.core.events import BOUNCE_HEIGHT, BOUNCE_WAIT, EventDetector, Sample, summarize
+from emva_ros.core.events import BOUNCE_HEIGHT, EventDetector, Sample, summarize
 from emva_ros.core.plant import Impact
 
 LIFT, DT, T_HALF = 6e-3, 1e-5, 5.2e-3  # full lift [m], sample step [s], half period [s]
@@ -101,10 +101,10 @@ def test_only_separations_a_sensor_resolves_count_as_bounces():
 
 
 def test_a_departure_no_contact_ends_is_not_a_bounce():
-    """Held with micro-contacts (every 0.2 ms, so the record stays open) until the
-    armature leaves for good, 0.3 mm: the bounce height is that of the bounces between
-    contacts, not the departure."""
-    det = EventDetector(LIFT)
+    """Held with micro-contacts (every 0.2 ms; a settle time longer than the hold keeps
+    the record open) until the armature leaves for good, 0.3 mm: the bounce height is
+    that of the bounces between contacts, not the departure."""
+    det = EventDetector(LIFT, settle=5e-3)
     events = []
     for k in range(1200):
         t = k * DT
@@ -209,10 +209,10 @@ def test_a_bounce_longer_than_the_settle_time_is_counted():
     assert ev.face_bounces == 1 and ev.face_bounce_height == pytest.approx(2e-4)
 
 
-def test_a_valve_held_off_its_seat_closes_its_record_after_the_bounce_wait():
-    """Seated, then held 20 um off its seat (a lash: no bounce that turns back): the
-    record still closes, BOUNCE_WAIT after the last face contact, not at the next
-    command."""
+def test_a_valve_held_off_its_seat_leaves_its_record_open_and_unsettled():
+    """Seated, then held 20 um off its seat (a lash: no bounce that turns back), the
+    armature on its face: the record stays open to the next transition (here the run's
+    end), not settled, and the hop is not a seat bounce."""
     det = EventDetector(LIFT)
     closed_at = []
     for k in range(2000):
@@ -225,6 +225,49 @@ def test_a_valve_held_off_its_seat_closes_its_record_after_the_bounce_wait():
         for ev in det.update(sample(t, lift, k < 100, gap_upper=0.0 if k >= 600 else 1e-3),
                              imps):
             closed_at.append((t, ev))
-    (t, ev), = [c for c in closed_at if c[1].kind == 'closing']
-    assert t == pytest.approx(600 * DT + BOUNCE_WAIT, abs=2 * DT)
+    assert not [c for c in closed_at if c[1].kind == 'closing']
+    ev, = det.flush()
+    assert ev.kind == 'closing' and not ev.settled and not ev.missed
     assert ev.seat_bounces == 0
+
+
+def rebounding_hold(det, heights, period=1.3e-3, speeds=(0.84, 0.77, 0.72), end=3000):
+    """An opening that lands at 0.42 m/s (k = 620) and rebounds ``heights`` [m], each a
+    half sine of ``period``, each ended by a contact at the next of ``speeds``; then on
+    its face to ``end``."""
+    events = []
+    span = int(round(period / DT))
+    for k in range(end):
+        t = k * DT
+        n, phase = divmod(k - 620, span)
+        gap = heights[n] * math.sin(math.pi * phase / span) if 0 <= n < len(heights) else 0.0
+        imps = [Impact(t, 'lower_pole', 0.42)] if k == 620 else \
+            [Impact(t, 'lower_pole', speeds[n - 1])] if 0 < n <= len(heights) and \
+            phase == 0 else []
+        events += det.update(sample(t, LIFT if t > 2e-3 else 0.0, t >= 1e-3,
+                                    gap_lower=gap if k >= 620 else 1e-3), imps)
+    return events + det.flush()
+
+
+def test_every_rebound_of_a_hold_is_in_its_record_with_its_contact_speed():
+    """Three rebounds of 0.2 mm, each 1.3 ms (longer than the settle time), each back
+    harder than the landing (the hold's magnet pulls it in): all three are bounces and
+    the hardest re-contact is reported; the record closes once the armature has rested
+    on its face for the settle time. (Closed 1 ms after the first contact, a record had
+    one bounce and none of the re-contacts.)"""
+    ev, = rebounding_hold(EventDetector(LIFT), [2e-4, 1.8e-4, 1.5e-4])
+    assert ev.face_bounces == 3 and ev.face_bounce_height == pytest.approx(2e-4, rel=1e-3)
+    assert ev.landing_velocity == 0.42 and ev.face_bounce_velocity == 0.84
+    assert ev.settled and not ev.missed
+
+
+def test_a_hold_that_never_rests_is_unsettled_and_counted():
+    """Rebounds that last until the next command: the record closes there, not settled;
+    the totals count it (a failed catch is counted as that, not as unsettled too)."""
+    heights = [2e-4] * 20
+    ev, = rebounding_hold(EventDetector(LIFT), heights, speeds=(0.8,) * 20, end=2000)
+    assert not ev.settled and ev.face_bounces >= 10 and ev.face_bounce_velocity == 0.8
+    missed = dict(ev.as_dict(), missed=True)
+    t = summarize([ev, ev.as_dict(), missed], cycles=3)
+    assert t['unsettled_holds'] == 2 and t['missed_catches'] == 1
+    assert t['max_face_bounce_velocity_m_s'] == 0.8

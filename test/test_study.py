@@ -123,11 +123,13 @@ def test_a_point_with_the_oracle_model_plans_on_the_actuator_on_the_stand():
     assert err.value.key == 'grid.model' and 'not one of' in err.value.reason
 
 
-def event(cycle, landing, seating=None, missed=False, timing=1.0, bounce=0.0):
+def event(cycle, landing, seating=None, missed=False, timing=1.0, bounce=0.0, rebound=0.0,
+          settled=True):
     return {'cycle': cycle, 'kind': 'opening', 'landing_velocity': landing,
             'seating_velocity': seating, 'transition_time': 3e-3, 'timing_error_deg': timing,
             'energy': 1.0, 'missed': missed, 'face_bounces': 0, 'seat_bounces': 1,
-            'face_bounce_height': bounce}
+            'face_bounce_height': bounce, 'face_bounce_velocity': rebound,
+            'settled': settled and not missed}
 
 
 def test_figures_skip_the_warmup_and_count_every_failure():
@@ -150,6 +152,18 @@ def test_a_chattering_hold_shows_in_the_bounce_height_not_only_the_count():
     assert f[0]['face_bounces'] == f[1]['face_bounces']
     assert f[0]['face_bounce_p95_mm'] == pytest.approx(0.02)
     assert f[1]['face_bounce_p95_mm'] == pytest.approx(0.4)
+
+
+def test_figures_keep_the_re_contacts_and_the_holds_that_never_rest():
+    """Soft landings whose holds rebound and hit back harder: the re-contact speed (p95
+    and max) and the caught transitions that never came to rest are a point's figures;
+    a failed catch is not counted unsettled as well."""
+    events = [event(k, 0.1, rebound=0.6 if k == 3 else 0.05, settled=k % 4 != 1)
+              for k in range(8)] + [event(8, None, missed=True)]
+    f = figures(events, warmup=0, cycles=9, keep=FIGURES)
+    assert f['landing_max_m_s'] == 0.1 and f['face_bounce_velocity_max_m_s'] == 0.6
+    assert f['face_bounce_velocity_p95_m_s'] > 0.3
+    assert f['unsettled'] == 2 and f['failed_catches'] == 1
 
 
 def test_a_point_that_raises_is_recorded_and_the_study_goes_on(tmp_path):

@@ -18,8 +18,15 @@ definitions are in msg_docs/valve_events.md):
 * ``face_bounces`` / ``seat_bounces``: new contacts after a separation of at least
   ``BOUNCE_HEIGHT`` seen in the period samples; ``face_bounce_height`` /
   ``seat_bounce_height`` the largest separation between two contacts, or still open but
-  turned back toward the face when the record closes (``settle`` or more after its last
-  contact); the next transition's departure, which no contact ends, is not a bounce.
+  turned back toward the face when the record closes; the next transition's departure,
+  which no contact ends, is not a bounce. ``face_bounce_velocity`` /
+  ``seat_bounce_velocity``: the largest approach speed of the contacts after the first
+  (the hold's magnet can drive a rebound back harder than the landing).
+* ``settled``: the armature came to rest on its target face (and, closing, the valve on
+  its seat) before the next transition: within ``BOUNCE_HEIGHT`` of it for ``settle``
+  after its first contact. A hold that never does (it chatters, or lets its armature
+  go) is not settled; its record stays open to the next transition, so no contact of
+  the hold is lost.
 * ``energy`` (electrical input, integral of V i of both coils), ``copper_loss`` (R i^2),
   ``magnet_work`` (the magnets' pull times the armature's speed), from the previous
   record's close (the run's start for the first) to this one's: every joule of the run is
@@ -28,9 +35,7 @@ definitions are in msg_docs/valve_events.md):
   flight turned back before its first contact (its gap to the target face grew by more
   than ``TURN_BACK`` above the least gap reached: a catch the hold then pulls in is still
   a failed one); ``failure`` says which.
-* A record closes ``settle`` after the last target-face contact (later if a separation
-  from the face or the seat has not turned back then: when it does, by ``BOUNCE_WAIT``
-  after the contact), or when the next one opens.
+* A record closes when it has settled, or when the next one opens.
 """
 from __future__ import annotations
 
@@ -47,8 +52,6 @@ from emva_ros.core.plant import Impact
 
 BOUNCE_HEIGHT = 5e-6  # m: a separation a position sensor resolves (2.4 um quantum)
 DEPARTURE = 0.05  # of the full lift: a valve that has moved this far has begun its transition
-BOUNCE_WAIT = 5e-3  # s after its last contact: a record waits no longer for a bounce
-#                    to turn back (a valve held off its seat by a lash)
 HISTORY = 64  # periods of samples kept to find a departure's motion start
 TURN_BACK = 5e-5  # m: a flight that falls back this far short of the face has failed
 LEVELS = ((0.01, 'motion_start'), (0.05, 't5'), (0.5, 't50'), (0.95, 't95'))
@@ -104,6 +107,9 @@ class ValveEvent:
     face_bounce_height: float = 0.0
     seat_bounces: int = 0
     seat_bounce_height: float = 0.0
+    face_bounce_velocity: float = 0.0
+    seat_bounce_velocity: float = 0.0
+    settled: bool = False
     peak_current: float = 0.0
     holding_current: float = 0.0
     energy: float = 0.0
@@ -116,7 +122,7 @@ class ValveEvent:
     _least_gap: float = field(default=math.inf, repr=False)
     _start_gap: float | None = field(default=None, repr=False)
     _turned_back: float | None = field(default=None, repr=False)
-    _last_contact: float | None = field(default=None, repr=False)
+    _rest_since: float | None = field(default=None, repr=False)  # on its face since
     _face_away: float = field(default=0.0, repr=False)  # separation since the last contact
     _seat_away: float = field(default=0.0, repr=False)
 
@@ -164,9 +170,7 @@ class EventDetector:
         self.open_cmd = s.valve_open
         if cur is not None:
             self._track(cur, s, impacts)
-            since = None if cur._last_contact is None else s.t - cur._last_contact
-            if since is not None and since >= self.settle and (
-                    since >= BOUNCE_WAIT or not _bouncing(cur, s)):
+            if cur._rest_since is not None and s.t - cur._rest_since >= self.settle:
                 done.append(self._close(s, settled=True))
         self.history.append(s)
         self.prev = s
@@ -221,13 +225,15 @@ class EventDetector:
                 else:
                     ev.face_bounces, ev.face_bounce_height = _ended(
                         ev.face_bounces, ev.face_bounce_height, ev._face_away)
-                ev._face_away, ev._last_contact = 0.0, imp.time
+                    ev.face_bounce_velocity = max(ev.face_bounce_velocity, imp.speed)
+                ev._face_away = 0.0
             elif imp.surface == 'seat' and not opening:
                 if ev.seating_velocity is None:
                     ev.seating_velocity, ev.seating_time = imp.speed, imp.time
                 else:
                     ev.seat_bounces, ev.seat_bounce_height = _ended(
                         ev.seat_bounces, ev.seat_bounce_height, ev._seat_away)
+                    ev.seat_bounce_velocity = max(ev.seat_bounce_velocity, imp.speed)
                 ev._seat_away = 0.0
         if ev._start_gap is None:
             ev._start_gap = gap
@@ -237,6 +243,11 @@ class EventDetector:
                 ev._turned_back = ev._least_gap
         else:
             ev._face_away = max(ev._face_away, gap)
+            at_rest = gap < BOUNCE_HEIGHT and (opening or s.lift < BOUNCE_HEIGHT)
+            if not at_rest:
+                ev._rest_since = None
+            elif ev._rest_since is None:
+                ev._rest_since = s.t
         if ev.seating_velocity is not None:
             ev._seat_away = max(ev._seat_away, s.lift)
         catching = s.current_lower if opening else s.current_upper
@@ -251,20 +262,18 @@ class EventDetector:
         return s.lift / self.full if opening else 1.0 - s.lift / self.full
 
     def _close(self, s: Sample, settled: bool = False) -> ValveEvent:
-        """Close the record at ``s``; ``settled``: ``settle`` after its last contact, so a
-        separation still in progress that has turned back toward its face (no contact for
-        that long: a hold that chatters) is a bounce too; one still widening is the next
-        transition's departure."""
+        """Close the record at ``s``; ``settled``: at rest on its face for ``settle``. A
+        separation still in progress that has turned back toward its face or seat is a
+        bounce too; one still widening is the next transition's departure."""
         ev, self.current = self.current, None
         assert ev is not None, 'no record in progress'
-        if settled:
-            gap = _target_gap(ev, s)
-            if ev._face_away - gap >= BOUNCE_HEIGHT:
-                ev.face_bounces, ev.face_bounce_height = _ended(
-                    ev.face_bounces, ev.face_bounce_height, ev._face_away)
-            if ev.seating_velocity is not None and ev._seat_away - s.lift >= BOUNCE_HEIGHT:
-                ev.seat_bounces, ev.seat_bounce_height = _ended(
-                    ev.seat_bounces, ev.seat_bounce_height, ev._seat_away)
+        ev.settled = settled
+        if ev._face_away - _target_gap(ev, s) >= BOUNCE_HEIGHT:
+            ev.face_bounces, ev.face_bounce_height = _ended(
+                ev.face_bounces, ev.face_bounce_height, ev._face_away)
+        if ev.seating_velocity is not None and ev._seat_away - s.lift >= BOUNCE_HEIGHT:
+            ev.seat_bounces, ev.seat_bounce_height = _ended(
+                ev.seat_bounces, ev.seat_bounce_height, ev._seat_away)
         self.mark = (s.energy, s.copper_loss, s.magnet_work)
         if ev.landing_velocity is None:
             ev.missed, ev.failure = True, 'no contact with the target face'
@@ -283,18 +292,6 @@ class EventDetector:
 def _target_gap(ev: ValveEvent, s: Sample) -> float:
     """The armature's gap [m] to the face its record's transition goes to at ``s``."""
     return s.gap_lower if ev.kind == 'opening' else s.gap_upper
-
-
-def _bouncing(ev: ValveEvent, s: Sample) -> bool:
-    """Whether the armature is off the target face, or the valve off its seat, by a
-    resolved separation that has not yet turned back at ``s``: a bounce in progress, whose
-    record stays open until it turns back, its next contact comes, the next record opens
-    or ``BOUNCE_WAIT`` has passed since the last contact."""
-    gap = _target_gap(ev, s)
-    if gap >= BOUNCE_HEIGHT and ev._face_away - gap < BOUNCE_HEIGHT:
-        return True
-    return ev.seating_velocity is not None and s.lift >= BOUNCE_HEIGHT and \
-        ev._seat_away - s.lift < BOUNCE_HEIGHT
 
 
 def _ended(bounces: int, height: float, away: float) -> tuple[int, float]:
@@ -323,8 +320,9 @@ def percentile(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
-_KEPT = ('landing_velocity', 'seating_velocity', 'transition_time', 'timing_error_deg')
-_COUNTED = ('face_bounces', 'seat_bounces', 'missed')
+_KEPT = ('landing_velocity', 'seating_velocity', 'transition_time', 'timing_error_deg',
+         'face_bounce_velocity')
+_COUNTED = ('face_bounces', 'seat_bounces', 'missed', 'unsettled')
 _SUMMED = ('energy', 'copper_loss', 'magnet_work')
 
 
@@ -345,6 +343,7 @@ class Totals:
         for k in _KEPT:
             if r.get(k) is not None:
                 self.values[k].append(abs(r[k]) if k == 'timing_error_deg' else r[k])
+        r = {**r, 'unsettled': not r.get('settled', True) and not r.get('missed')}
         for k in _COUNTED:
             self.counts[k] += int(r.get(k) or 0)
         for k in _SUMMED:
@@ -352,8 +351,10 @@ class Totals:
 
     def result(self, cycles: int, rpm: float | None = None) -> dict:
         """Mean, p95 and max of landing and seating speed, transition and timing, energy
-        per cycle and power per valve (with ``rpm``), bounces, failed catches."""
-        landed, seated, times, timing = (list(self.values[k]) for k in _KEPT)
+        per cycle and power per valve (with ``rpm``), bounces and their re-contact speed
+        (p95 and max over the events, 0 for one without), caught transitions that did not
+        settle, failed catches."""
+        landed, seated, times, timing, rebound = (list(self.values[k]) for k in _KEPT)
 
         def mean(xs: list[float]) -> float | None:
             return sum(xs) / len(xs) if xs else None
@@ -375,6 +376,9 @@ class Totals:
             'max_abs_timing_error_deg': max(timing) if timing else None,
             'face_bounces': self.counts['face_bounces'],
             'seat_bounces': self.counts['seat_bounces'],
+            'p95_face_bounce_velocity_m_s': percentile(rebound, 95),
+            'max_face_bounce_velocity_m_s': max(rebound) if rebound else None,
+            'unsettled_holds': self.counts['unsettled'],
             'energy_per_cycle_j': energy,
             'copper_loss_per_cycle_j': per_cycle('copper_loss'),
             'magnet_work_per_cycle_j': per_cycle('magnet_work'),

@@ -214,15 +214,18 @@ def from_row(e: dict[str, Any]) -> dict[str, Any]:
             'landing_velocity': e['landing_velocity_m_s'],
             'seating_velocity': e['seating_velocity_m_s'], 'face_bounces': e['face_bounces'],
             'seat_bounces': e['seat_bounces'], 'energy': e['energy_j'], 'missed': e['missed'],
-            'face_bounce_height': e['face_bounce_height_m']}
+            'face_bounce_height': e['face_bounce_height_m'],
+            'face_bounce_velocity': e['face_bounce_velocity_m_s'], 'settled': e['settled']}
 
 
 def figures(events: list[dict[str, Any]], warmup: int, cycles: int,
             keep: tuple[str, ...]) -> dict[str, Any]:
     """A point's figures from its valve events after ``warmup`` cycles: median, p95 and
     max of landing and seating speed [m/s], 5-95 % time [ms] and |timing error| [deg];
-    energy per cycle [J], failed catches, events and bounces, and the p95 of the events'
-    face bounce height [mm] (a hold that chatters shows there, not in the count)."""
+    energy per cycle [J], failed catches, events and bounces, the p95 of the events'
+    face bounce height [mm] (a hold that chatters shows there, not in the count), p95 and
+    max of their hardest re-contact with the face [m/s] (0 for an event without), and
+    the caught transitions that never came to rest (``unsettled``)."""
     first = min((e['cycle'] for e in events), default=0) + warmup
     scored = [e for e in events if e['cycle'] >= first]
 
@@ -242,4 +245,8 @@ def figures(events: list[dict[str, Any]], warmup: int, cycles: int,
     out['face_bounces'] = sum(e.get('face_bounces') or 0 for e in scored)
     out['seat_bounces'] = sum(e.get('seat_bounces') or 0 for e in scored)
     out['face_bounce_p95_mm'] = percentile(values('face_bounce_height', 1e3), 95)
+    rebound = values('face_bounce_velocity')
+    out['face_bounce_velocity_p95_m_s'] = percentile(rebound, 95)
+    out['face_bounce_velocity_max_m_s'] = max(rebound, default=None)
+    out['unsettled'] = sum(not e.get('settled', True) and not e['missed'] for e in scored)
     return {k: out[k] for k in keep}

@@ -92,15 +92,16 @@ SUMMARY = (  # (column, figure of each point, statistic over the points)
     ('seating p95', 'seating_p95_m_s', 95), ('seating max', 'seating_max_m_s', 100),
     ('5-95 % p95 [ms]', 'transition_p95_ms', 95), ('timing p95 [deg]', 'timing_p95_deg', 95),
     ('face bounce p95 [mm]', 'face_bounce_p95_mm', 95),
+    ('re-contact p95', 'face_bounce_velocity_p95_m_s', 95),
     ('energy [J/cycle]', 'energy_per_cycle_j', 50))
 
 
 def group_summary(frame: Any, by: list[str]) -> Any:
     """Per group of ``by``: points; landing and seating speed [m/s] as the median over the
     points of each point's median, the 95th percentile of each point's p95 and the largest
-    maximum; 5-95 % time, |timing error| and face bounce height (p95 of the points'
-    p95), energy per cycle (median); failed catches of all events, and the points with
-    one."""
+    maximum; 5-95 % time, |timing error|, face bounce height and re-contact speed (p95
+    of the points' p95), energy per cycle (median); failed catches of all events, and the
+    points with one; caught transitions that never came to rest."""
     import pandas as pd
     ok = frame[frame['error'].isna()]
     rows = []
@@ -115,6 +116,8 @@ def group_summary(frame: Any, by: list[str]) -> Any:
         if 'failed_catches' in g and 'events' in g:
             row['failed catches'] = f"{int(g['failed_catches'].sum())}/{int(g['events'].sum())}"
             row['points with one'] = int((g['failed_catches'] > 0).sum())
+        if 'unsettled' in g:
+            row['unsettled'] = int(g['unsettled'].sum())
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -193,8 +196,11 @@ def write_report(rows: dict[int, dict[str, Any]], study: Study, folder: Path) ->
                   'points of each point\'s median, p95 = the 95th percentile of each '
                   'point\'s p95, max = the largest; 5-95 % time, |timing error| and face '
                   'bounce height (the largest separation from the target face between '
-                  'two contacts, per event): p95 of the points\' p95; energy: median; '
-                  'failed catches: of all scored events.',
+                  'two contacts, per event) and re-contact speed (the hardest contact with '
+                  'the face after the first, per event; m/s): p95 of the points\' p95; '
+                  'energy: median; failed catches: of all scored events; unsettled: caught '
+                  'transitions whose armature never came to rest on its face before the '
+                  'next one.',
                   '']
         g = group_summary(frame, by)
         lines += markdown_table(g, list(g.columns)) + ['']

@@ -79,7 +79,8 @@ FIGURES = tuple(  # per point; landing/seating in m/s, transition in ms, timing 
     [f'{k}_{s}_{u}' for k, u in (('landing', 'm_s'), ('seating', 'm_s'),
                                  ('transition', 'ms'), ('timing', 'deg')) for s in STAT]
     + ['energy_per_cycle_j', 'failed_catches', 'events', 'face_bounces', 'seat_bounces',
-       'face_bounce_p95_mm'])
+       'face_bounce_p95_mm', 'face_bounce_velocity_p95_m_s', 'face_bounce_velocity_max_m_s',
+       'unsettled'])
 
 
 class StudyError(ValueError):

@@ -360,6 +360,8 @@ def event_row(e: dict) -> dict[str, Any]:
             'seating_velocity_m_s': e['seating_velocity'],
             'face_bounces': e['face_bounces'], 'face_bounce_height_m': e['face_bounce_height'],
             'seat_bounces': e['seat_bounces'], 'seat_bounce_height_m': e['seat_bounce_height'],
+            'face_bounce_velocity_m_s': e['face_bounce_velocity'],
+            'seat_bounce_velocity_m_s': e['seat_bounce_velocity'], 'settled': e['settled'],
             'peak_current_a': e['peak_current'], 'holding_current_a': e['holding_current'],
             'energy_j': e['energy'], 'copper_loss_j': e['copper_loss'],
             'magnet_work_j': e['magnet_work'], 'missed': e['missed'], 'failure': e['failure']}
@@ -384,7 +386,7 @@ def print_table(summary: dict[str, Any]) -> None:
                          fmt(e['seating_velocity_m_s'], '9.3f'),
                          f'{e["face_bounces"]:>4}/{e["seat_bounces"]:<4}',
                          fmt(e['peak_current_a'], '9.1f'), fmt(e['energy_j'], '9.3f'),
-                         f'{"FAILED" if e["missed"] else "":>9}']))
+                         f'{"FAILED" if e["missed"] else "" if e["settled"] else "unsettled":>9}']))
     t = summary['totals']
     seed = summary['actuator_seed']
     how = 'an external controller' if summary['model'] is None else \

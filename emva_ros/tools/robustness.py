@@ -105,9 +105,11 @@ def main(argv: list[str] | None = None) -> int:
              f'{platform.node()}, {os.cpu_count()} cores, {started:%Y-%m-%d}. Every figure '
              'comes from the valve events as the bench scores them (msg_docs/'
              'valve_events.md): a landing or seating speed is the approach speed at first '
-             'contact; a failed catch is an event that did not land on its face the way '
-             'the definition says. The seed paper\'s goal is a landing at or below '
-             f'{PAPER_GOAL} m/s; the open loop is the uncontrolled baseline.', '']
+             'contact, a re-contact speed that of the hardest later contact of the hold '
+             '(its bounces), an unsettled transition one whose armature never came to rest '
+             'on its face before the next; a failed catch is an event that did not land on '
+             'its face the way the definition says. The seed paper\'s goal is a landing '
+             f'at or below {PAPER_GOAL} m/s; the open loop is the uncontrolled baseline.', '']
     doc = Path(args.doc)
     for name in STUDIES:
         study = load_study(name)
