@@ -66,7 +66,7 @@ def describe(p: PlantParams) -> Actuator:
     lam_hold = mag.flux(hold + ipm, 0.0)
     lam_load = mag.flux(mag.current_for_force(load, 0.0), 0.0)
     release = (lam_hold - lam_load) / (coil.supply_voltage + coil.resistance * hold)
-    t_half = math.pi * math.sqrt((m.m_a + m.m_v) / (m.k_u + m.k_l))
+    t_half = math.pi * math.sqrt(m.moving_mass / (m.k_u + m.k_l))
 
     def reach(x_a: float, direction: int) -> float:
         """When the free flight passes armature position ``x_a`` [s after motion]."""

@@ -422,11 +422,11 @@ class FeedbackLaw(PlanLaw):
         ``GUARD_GAP``), the kinetic energy the moving mass lacks against the plan at its
         position beyond the estimate's noise: M (v_plan^2 - (v + GUARD_BAND)^2) / (2 gap),
         never negative (a flight ahead of its plan is the feedback's to brake)."""
-        d, mech = direction, self.p.mechanics
+        d = direction
         v_plan, v = d * row[1], max(d * m.v_a, 0.0) + GUARD_BAND
         if v < v_plan:
             gap = max(self.model.half - d * m.x_a, GUARD_GAP)
-            return (mech.m_a + mech.m_v) * (v_plan * v_plan - v * v) / (2.0 * gap)
+            return self.p.mechanics.moving_mass * (v_plan * v_plan - v * v) / (2.0 * gap)
         return 0.0
 
     def reference(self, m: Measurement, row: Row, flight: Flight) -> Row:
@@ -460,9 +460,8 @@ def pid_gains(p: PlantParams, s: ControllerSettings) -> tuple[float, float, floa
     ``pid.kd`` (the printed gains by default)."""
     if s.pid_gain_source == 'paper':
         return s.pid_kp, s.pid_ki, s.pid_kd
-    mass = p.mechanics.m_a + p.mechanics.m_v
     w = 2.0 * math.pi * s.pid_bandwidth
-    kp = mass * w
+    kp = p.mechanics.moving_mass * w
     return kp, s.pid_integral * kp * w, kp * s.pid_tf
 
 

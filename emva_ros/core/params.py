@@ -70,6 +70,11 @@ class Mechanics:
     preload_force: float = _p('N', 0, lo_open=True,
                               doc='force of each spring at mid-stroke rest (eqs 15-16)')
 
+    @property
+    def moving_mass(self) -> float:
+        """Armature and valve moving together in flight, m_a + m_v [kg]."""
+        return self.m_a + self.m_v
+
 
 @dataclass(frozen=True)
 class Contact:
