@@ -811,3 +811,45 @@ def test_the_catch_guard_adds_pull_only_behind_the_plan(paper):
     assert law.energy_pull(slow, row, +1) == pytest.approx(mass * (1.0 - v * v) / 2e-3)
     assert law.energy_pull(near, row, +1) == 0.0
     assert law.energy_pull(fast, row, +1) == 0.0
+
+
+def test_a_rebounding_hold_keeps_its_flux_instead_of_raising_it(paper):
+    """``hold.rebound``: a held armature seen on its face, then estimated 0.1 mm off it,
+    has its holding flux kept (the coil voltage only carries R i), or raised to the floor
+    (0.85 of the hold flux) if it is below; off, or before the hold has seen the armature
+    on its face (a catch from short), the flux is driven up to the hold's."""
+    from emva_ros.core.flight import Measurement
+    ctl = ValveController(paper, ControllerSettings(hold_rebound=0.85), phase='closed')
+    s, half, r = ctl.settings, ctl.half, paper.coil.resistance
+    lam_hold = ctl.magnet.flux(s.hold_current + paper.magnet.pm_bias_current, 0.0)
+
+    def volts(gap, flux, current=9.0, c=ctl):
+        m = Measurement(0.0, gap - half, 0.0, 0.0, 0.0, current, 0.0, flux, 0.0)
+        return c.step(m, False)[0]
+    assert volts(1e-4, 0.95 * lam_hold) > r * 9.0  # not yet seen on the face: pulled in
+    volts(0.0, lam_hold)  # on the face
+    assert volts(1e-4, 0.95 * lam_hold) == pytest.approx(r * 9.0)
+    below = volts(1e-4, 0.5 * lam_hold)
+    assert below == pytest.approx(min(r * 9.0 + s.flux_beta * 0.35 * lam_hold / 1e-4,
+                                      paper.coil.supply_voltage))
+    off = ValveController(paper, phase='closed')
+    volts(0.0, lam_hold, c=off)
+    assert volts(1e-4, 0.95 * lam_hold, c=off) > r * 9.0
+
+
+def test_the_rebound_hold_softens_the_plans_re_contacts(paper):
+    """The plan alone at 3000 rpm, nominal, through the sensors: its closings rebound and
+    the hold, raising its flux meanwhile, brings them back harder than they landed
+    (0.82 m/s p95 after 0.37 m/s landings, measured); with the rebound hold the hardest
+    re-contact of the closings is at least a third softer, no catch fails and the
+    landings are no harder."""
+    worst, landed = {}, {}
+    for g in (0.0, 0.85):
+        sim = bench(paper, 'feedforward', settings=ControllerSettings(hold_rebound=g))
+        closings = [e for e in sim.run(cycles_duration(8, 3000.0)).events
+                    if e.kind == 'closing' and e.cycle >= 3]
+        assert closings and not any(e.missed for e in closings)
+        worst[g] = max(e.face_bounce_velocity for e in closings)
+        landed[g] = max(e.landing_velocity for e in closings)
+    assert worst[0.85] < (2 / 3) * worst[0.0]
+    assert landed[0.85] < landed[0.0] + 0.05

@@ -61,6 +61,10 @@ SUPPLY_TIME = 1e-3  # s: the measured supply's low-pass (its noise, not its sag)
 # handing such a flight to the hold early would lose its catch. About one control period
 # of a 0.23 m/s approach.
 CONTACT_BAND = 2.5e-5
+# m: a held armature estimated this far off its face, after the hold has seen it on the
+# face, is rebounding (``hold_rebound``): four quanta of the position sensor, a fifth of
+# the 50 um within which the observer takes an armature to be held
+REBOUND_GAP = 1e-5
 CONTROLLER_TYPE = Spec('controller_type', 'pid', choices=LAWS, doc='flight law')
 
 
@@ -94,6 +98,7 @@ class ValveController:
         self.switches: list[SwitchRecord] = []
         self.finished: list[tuple[str, Flight]] = []  # (law, flight) ended; drained by users
         self.holding_flux: float | None = None  # estimated flux of the holding coil [Wb]
+        self.touched = False  # the hold has seen its armature on the face since the flight
         self._hold_flux = (-1.0, 0.0)  # (hold current [A], its settled flux [Wb])
         self.supply = p.coil.supply_voltage  # measured supply [V] (the model's if none)
         # (direction, fraction of the period still held) of a release within this period
@@ -185,6 +190,12 @@ class ValveController:
             gu, gl = gap_u, gap_l
         vu = self._flux_voltage(iu, gu, m.current_upper, m.flux_upper)
         vl = self._flux_voltage(il, gl, m.current_lower, m.flux_lower)
+        if self.phase == 'closed' and self._rebounding(gap_u):
+            vu = self._drive(self._rebound_flux(m.flux_upper, hold), m.current_upper,
+                             m.flux_upper)
+        elif self.phase == 'open' and self._rebounding(gap_l):
+            vl = self._drive(self._rebound_flux(m.flux_lower, hold), m.current_lower,
+                             m.flux_lower)
         if self._mix is not None:  # released within this period (release_subperiod)
             (d, phi), self._mix = self._mix, None
             if d > 0:
@@ -288,6 +299,7 @@ class ValveController:
             f.turned_back = True
         if captured or m.t - f.t0 > self.law.timeout(f.direction):
             f.captured = captured
+            self.touched = False
             self.phase = 'open' if f.direction > 0 else 'closed'
             self.flight, self.blend, self.last_demand = None, None, 0.0
             self.law.finish(f)
@@ -313,10 +325,36 @@ class ValveController:
         self.phase, self.flight = phase, flight
         self.law.start(self.flight)
 
+    def _rebounding(self, gap: float) -> bool:
+        """Whether the held armature (estimated ``gap`` [m] off its face) is rebounding:
+        off by more than ``REBOUND_GAP`` after the hold has seen it on the face, with
+        ``hold_rebound`` on."""
+        if self.settings.hold_rebound <= 0.0:
+            return False
+        if gap <= REBOUND_GAP:
+            self.touched = True
+        return self.touched and gap > REBOUND_GAP
+
+    def _rebound_flux(self, flux: float, hold: float) -> float:
+        """Flux [Wb] to hold a rebounding armature at: its present flux, at least
+        ``hold_rebound`` of the hold flux. Raised during the rebound at full voltage, as the
+        hold does, the flux pulls it out weakly and back hard (traced, the plan alone at
+        3000 rpm: 670-980 N out, 1050-1080 N back, a 0.33 m/s landing back at 0.82 m/s);
+        kept, the pull is the same both ways and the face's restitution damps it. The floor
+        keeps a hold whose flux is low (a catch from short) from letting go."""
+        floor = self.settings.hold_rebound * self.magnet.flux(
+            hold + self.p.magnet.pm_bias_current, 0.0)
+        return max(flux, floor)
+
     def _flux_voltage(self, current_ref: float, gap: float, current: float,
                       flux: float) -> float:
         """Flux loop (eq 6 discretised): drive lambda to the flux of ``current_ref``."""
+        return self._drive(self.magnet.flux(current_ref + self.p.magnet.pm_bias_current, gap),
+                           current, flux)
+
+    def _drive(self, lam_ref: float, current: float, flux: float) -> float:
+        """Coil voltage [V] that drives the flux ``flux`` toward ``lam_ref`` [Wb] (eq 6
+        discretised, gain ``flux.beta`` per period), within the supply."""
         c = self.p.coil
-        lam_ref = self.magnet.flux(current_ref + self.p.magnet.pm_bias_current, gap)
         v = c.resistance * current + self.settings.flux_beta * (lam_ref - flux) / self.period
         return min(max(v, -c.supply_voltage), c.supply_voltage)

@@ -253,6 +253,10 @@ class ControllerSettings:
                                  'missing against the plan at the armature\'s position '
                                  '(beyond 0.1 m/s) added as pull over the remaining gap '
                                  '(0: off)')
+    hold_rebound: float = setting(0.0, '1', 0.0, 1.0, name='hold.rebound',
+                                  doc='while a held armature rebounds off its face, keep '
+                                  'the holding flux where it is, at least this fraction '
+                                  'of the hold flux, instead of raising it (0: off)')
     blend_time: float = setting(1e-3, 's', 1e-5, 0.1, doc='bumpless blend after a law swap')
 
     def __post_init__(self) -> None:
