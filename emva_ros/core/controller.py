@@ -328,7 +328,8 @@ class ValveController:
     def _rebounding(self, gap: float) -> bool:
         """Whether the held armature (estimated ``gap`` [m] off its face) is rebounding:
         off by more than ``REBOUND_GAP`` after the hold has seen it on the face, with
-        ``hold_rebound`` on."""
+        ``hold_rebound`` on. Records the sight (``touched``, cleared when a flight ends):
+        call it once a period in a held phase."""
         if self.settings.hold_rebound <= 0.0:
             return False
         if gap <= REBOUND_GAP:
