@@ -236,10 +236,8 @@ class ValveController:
         if self.holding_flux is None:
             return 0.0
         c, hold = self.p.coil, self.settings.hold_current
-        if self._hold_flux[0] != hold:  # the settled hold flux, once per hold current
-            self._hold_flux = (hold, self.magnet.flux(hold + self.p.magnet.pm_bias_current,
-                                                      0.0))
-        shift = (self.holding_flux - self._hold_flux[1]) / (self.supply + c.resistance * hold)
+        shift = (self.holding_flux - self._settled_hold_flux(hold)) / (
+            self.supply + c.resistance * hold)
         if abs(shift) < SHIFT_DEADBAND * self.period:
             return 0.0
         return max(shift, -self.law.times(direction).motion)
@@ -343,9 +341,15 @@ class ValveController:
         3000 rpm: 670-980 N out, 1050-1080 N back, a 0.33 m/s landing back at 0.82 m/s);
         kept, the pull is the same both ways and the face's restitution damps it. The floor
         keeps a hold whose flux is low (a catch from short) from letting go."""
-        floor = self.settings.hold_rebound * self.magnet.flux(
-            hold + self.p.magnet.pm_bias_current, 0.0)
-        return max(flux, floor)
+        return max(flux, self.settings.hold_rebound * self._settled_hold_flux(hold))
+
+    def _settled_hold_flux(self, hold: float) -> float:
+        """Flux [Wb] of the hold current ``hold`` [A] with the armature on its face (eq 7
+        or 8 at gap 0), computed once per hold current."""
+        if self._hold_flux[0] != hold:
+            self._hold_flux = (hold, self.magnet.flux(hold + self.p.magnet.pm_bias_current,
+                                                      0.0))
+        return self._hold_flux[1]
 
     def _flux_voltage(self, current_ref: float, gap: float, current: float,
                       flux: float) -> float:

@@ -315,6 +315,12 @@ def _interp_deg(prev: Sample | None, s: Sample, t: float) -> float:
     return (prev.crank_deg + span * (t - prev.t) / (s.t - prev.t)) % 720.0
 
 
+def unsettled(event: dict) -> bool:
+    """Whether an event (its ``as_dict()``) was caught but never came to rest on its face
+    before the next transition (a failed catch is counted as that, not as this too)."""
+    return not event.get('settled', True) and not event.get('missed')
+
+
 def percentile(values: list[float], q: float) -> float | None:
     """The q-th percentile (numpy's linear interpolation between ranks), or None."""
     return float(np.percentile(values, q)) if values else None
@@ -343,7 +349,7 @@ class Totals:
         for k in _KEPT:
             if r.get(k) is not None:
                 self.values[k].append(abs(r[k]) if k == 'timing_error_deg' else r[k])
-        r = {**r, 'unsettled': not r.get('settled', True) and not r.get('missed')}
+        r = {**r, 'unsettled': unsettled(r)}
         for k in _COUNTED:
             self.counts[k] += int(r.get(k) or 0)
         for k in _SUMMED:

@@ -23,7 +23,7 @@ from typing import Any, Iterator
 import yaml
 
 from emva_ros.core.bench_config import load_settings, node_parameters
-from emva_ros.core.events import percentile
+from emva_ros.core.events import percentile, unsettled
 from emva_ros.core.faults import Faults
 from emva_ros.core.flight import ControllerSettings
 from emva_ros.core.observer import ObserverSettings
@@ -248,5 +248,5 @@ def figures(events: list[dict[str, Any]], warmup: int, cycles: int,
     rebound = values('face_bounce_velocity')
     out['face_bounce_velocity_p95_m_s'] = percentile(rebound, 95)
     out['face_bounce_velocity_max_m_s'] = max(rebound, default=None)
-    out['unsettled'] = sum(not e.get('settled', True) and not e['missed'] for e in scored)
+    out['unsettled'] = sum(unsettled(e) for e in scored)
     return {k: out[k] for k in keep}
