@@ -1,4 +1,4 @@
-# The rebound hold (`hold.rebound`, opt-in): while a held armature rebounds off its face,
+# The rebound hold (`hold.rebound`, 0.85 by default): while a held armature rebounds off its face,
 # the holding flux is kept where it is (at least this fraction of the hold flux) instead
 # of being raised at full voltage, which pumps the rebound. Each law with it off and at
 # 0.85, at 3000 and 6000 rpm, on the nominal actuator and the first 12 drawn from the

@@ -253,7 +253,12 @@ class ControllerSettings:
                                  'missing against the plan at the armature\'s position '
                                  '(beyond 0.1 m/s) added as pull over the remaining gap '
                                  '(0: off)')
-    hold_rebound: float = setting(0.0, '1', 0.0, 1.0, name='hold.rebound',
+    # a hold that does not pump its rebound: raised at full voltage while the armature
+    # rebounds, the holding flux pulled it out weakly and back hard (re-contacts harder
+    # than the landing). 0.85 by default: on the robustness grid (101 actuators, +-40 N,
+    # supply 80 %) re-contact p95 30-55 % lower for every law, landings within 0.03 m/s,
+    # failed catches 5230 -> 5159 of about 21,000 (docs/robustness.md, README)
+    hold_rebound: float = setting(0.85, '1', 0.0, 1.0, name='hold.rebound',
                                   doc='while a held armature rebounds off its face, keep '
                                   'the holding flux where it is, at least this fraction '
                                   'of the hold flux, instead of raising it (0: off)')
