@@ -11,6 +11,7 @@ SIGINT, 143 for SIGTERM, 129 for SIGHUP), or 0 if none came. The old handlers co
 from __future__ import annotations
 
 import signal
+import subprocess
 from types import FrameType
 from typing import Any
 
@@ -60,3 +61,19 @@ class StopSignals:
     def exit_code(self) -> int:
         """128 + the signal number (130 SIGINT, 143 SIGTERM), or 0."""
         return 0 if self.signum is None else 128 + self.signum
+
+
+def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> bool:
+    """Stop a child as a terminal's Ctrl-C would: SIGINT (it winds down: a bag closed),
+    SIGKILL if it has not exited after ``timeout`` [s]. True if it stopped on the SIGINT
+    (or had already exited), False if it had to be killed."""
+    if proc.poll() is not None:
+        return True
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=timeout)
+        return True
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        return False

@@ -1,10 +1,14 @@
-"""Stop signals (emva_ros.stop): a request first, at once on a second; SIGHUP never forces."""
+"""Stop signals (emva_ros.stop): a request first, at once on a second; SIGHUP never forces;
+a child stopped with SIGINT, killed if it does not go."""
 import os
 import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
-from emva_ros.stop import Stopped, StopSignals
+from emva_ros.stop import Stopped, StopSignals, stop_process
 
 
 def test_a_second_sigint_stops_at_once_repeated_sighups_never_do():
@@ -19,3 +23,23 @@ def test_a_second_sigint_stops_at_once_repeated_sighups_never_do():
         assert stop.exit_code == 143
         with pytest.raises(Stopped):
             os.kill(os.getpid(), signal.SIGTERM)
+
+
+@pytest.mark.timeout(30)
+def test_a_child_that_ignores_its_sigint_is_killed_and_said_so():
+    """A child that exits on SIGINT is stopped by it (True); one that ignores it is killed
+    after the timeout (False), not waited on for ever."""
+    code = ('import signal, sys, time; {} ; print("up", flush=True); time.sleep(60)')
+    polite = subprocess.Popen([sys.executable, '-c', code.format('pass')],
+                              stdout=subprocess.PIPE)
+    deaf = subprocess.Popen([sys.executable, '-c', code.format(
+        'signal.signal(signal.SIGINT, signal.SIG_IGN)')], stdout=subprocess.PIPE)
+    for proc in (polite, deaf):
+        assert proc.stdout.readline() == b'up\n'  # its handler is in place
+    assert stop_process(polite, 5.0) and polite.returncode != 0
+    t0 = time.monotonic()
+    assert not stop_process(deaf, 0.5) and deaf.returncode == -signal.SIGKILL
+    assert time.monotonic() - t0 < 5.0
+    assert stop_process(deaf)  # already gone
+    for proc in (polite, deaf):
+        proc.stdout.close()

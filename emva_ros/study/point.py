@@ -11,7 +11,6 @@ import contextlib
 import fcntl
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -34,6 +33,7 @@ from emva_ros.core.settings import field_names, from_values
 from emva_ros.core.simulation import bench, cycles_duration
 from emva_ros.core.spread import Design, load_design
 from emva_ros.study.spec import BENCH_SPECS, STAT, Study
+from emva_ros.stop import stop_process
 
 __all__ = ['run_point', 'figures', 'PointSetup']
 
@@ -167,23 +167,12 @@ def run_nodes(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], st
             finally:
                 if own is not None:
                     stop_process(own)
+                    own.communicate()
         if done.returncode != 0:
             tail = (done.stderr.strip().splitlines() or ['(no output)'])[-1]
             raise RuntimeError(f'bench exited {done.returncode}: {tail}')
         summary = json.loads((d / 'run' / 'summary.json').read_text())
     return [from_row(e) for e in summary['events']], summary.get('timing_problem')
-
-
-def stop_process(proc: subprocess.Popen) -> None:
-    """SIGINT, then SIGKILL after 10 s."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    proc.communicate()
 
 
 @contextlib.contextmanager

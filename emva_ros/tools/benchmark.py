@@ -36,8 +36,12 @@ import time
 from pathlib import Path
 from statistics import median_high
 
+from emva_ros.stop import stop_process
+
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(101, 200)))
+
+NODES = ('logger', 'plant', 'reference', 'controller')  # started in this order
 
 
 def ping_pong(executor_name: str, trips: int) -> float:
@@ -149,7 +153,7 @@ def bench_processes(window: float) -> dict:
                                params, '-p', f'output_dir:={tmp}'] if n == 'logger' else
                               [str(resolve('emva_ros', n)), '--ros-args', '--params-file',
                                params], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-             for n in ('logger', 'plant', 'reference', 'controller')]
+             for n in NODES]
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     try:
@@ -178,14 +182,13 @@ def bench_processes(window: float) -> dict:
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
-        for p in procs:
-            p.send_signal(2)
-        for p in procs:
-            p.wait(timeout=20)
+        # a node starved of the CPU may still be building its plans (a stop waits for
+        # them): one that has not exited 20 s after its SIGINT is killed and counted
+        killed = [n for n, p in zip(NODES, procs) if not stop_process(p, 20.0)]
     if s0 is None or s1 is None:
-        return {'real_time_factor': 0.0, 'steps_per_s': 0.0}
+        return {'real_time_factor': 0.0, 'steps_per_s': 0.0, 'killed': killed}
     rtf = (s1 - s0) / (t1 - t0)
-    return {'real_time_factor': rtf, 'steps_per_s': rtf / 1e-4}
+    return {'real_time_factor': rtf, 'steps_per_s': rtf / 1e-4, 'killed': killed}
 
 
 def plant_core(periods: int) -> dict:
@@ -429,7 +432,8 @@ def print_table(r: dict) -> None:
         *[topology_row(name, t, r['topologies']) for name, t in r['topologies'].items()],
         ('bench, separate processes', f"{pr['steps_per_s']:.0f} steps/s, "
          f"RTF {pr['real_time_factor']:.3f}",
-         f"{pr['steps_per_s'] / pp['events_round_trips_per_s']:.2f} of ceiling"),
+         f"{pr['steps_per_s'] / pp['events_round_trips_per_s']:.2f} of ceiling"
+         + (f"; killed after 20 s: {', '.join(pr['killed'])}" if pr['killed'] else '')),
         ('plant core per 100 us period', f"{pc['plant_us_per_period']:.1f} us",
          f"{pc['speedup']:.1f}x faster than solve_ivp ({pc['solve_ivp_us_per_period']:.0f} us)"),
         ('logger alone, one message each', f"{lg['messages_per_s']:.0f} msg/s",

@@ -27,6 +27,7 @@ from typing import Any
 
 import yaml
 
+from emva_ros.stop import stop_process
 from emva_ros.wire import schema
 
 _PR_SET_PDEATHSIG = 1
@@ -72,13 +73,8 @@ class RecorderProcess:
         """Stop it (SIGINT: the logger drains and closes the bag) and read its counts."""
         if self._stats is not None:
             return
-        if self.alive():
-            self.proc.send_signal(signal.SIGINT)
-        try:
-            self.returncode = self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.returncode = self.proc.wait()
+        stop_process(self.proc, timeout)
+        self.returncode = self.proc.returncode
         self.log.close()
         self._stats = self._read()
 
