@@ -89,6 +89,9 @@ class ParamNode(Node):
     """
 
     SPECS: Sequence[Spec] = ()
+    # a stop signal while the node is being built ends the process at once (``run``):
+    # false for a node whose constructor opens what its ``close`` must finish (a bag)
+    STOP_WHILE_BUILDING = True
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
@@ -286,18 +289,24 @@ def drain(executor: Any, node: Any, idle: int = 4, spin: float = 0.025,
 def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
     """Standard entry point: init, build, spin, clean shutdown; config errors in one line
     (exit 2). SIGINT or SIGTERM stops it cleanly (the node's ``close`` runs: a bag is
-    finalized) with exit status 130 or 143; a second signal stops it at once."""
+    finalized) with exit status 130 or 143; a second signal stops it at once, and so does
+    the first while the node is still being built (unless ``STOP_WHILE_BUILDING`` is
+    false)."""
     from rclpy.signals import SignalHandlerOptions
 
     from emva_ros.stop import StopSignals
     with StopSignals() as stop:
         try:
             with rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO):
+                # a stop while the node is built (the controller's flight plans: seconds,
+                # more on a loaded machine) ends it at once: there is nothing yet to close
+                stop.interrupt = getattr(make_node, 'STOP_WHILE_BUILDING', False)
                 try:
                     node = make_node()
                 except ConfigError as exc:
                     print(f'error: {exc}', file=sys.stderr)
                     return 2
+                stop.interrupt = False
                 from rclpy.experimental import EventsExecutor
                 executor = EventsExecutor()
                 executor.add_node(node)

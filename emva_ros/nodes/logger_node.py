@@ -68,6 +68,7 @@ def message_class(msgtype: str) -> type:
 class LoggerNode(ParamNode):
     """Writes every message of the configured topics into the current bag."""
 
+    STOP_WHILE_BUILDING = False  # its constructor opens the bag: a stop closes it, after
     SPECS = (
         Spec('topics', DEFAULT_TOPICS, doc='topics to record (absolute names)'),
         Spec('output_dir', 'bags', doc='directory that receives the bag directories'),
