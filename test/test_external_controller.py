@@ -61,9 +61,11 @@ def command(header, volts):
 
 def test_nan_and_stale_commands_are_refused_and_reported(make_bench):
     """NaN voltages: rejected and reported (command_non_finite); stamps from another
-    period: refused and reported (command_stale); the plant steps only on good commands."""
+    period: refused and reported (command_stale); a second answer for the period just
+    stepped (as to a re-sent state): ignored, counted as a repeat, not stale; the plant
+    steps only on good commands."""
     bench = make_bench('run', controller='external', cycles=1)
-    count = {'n': 0}
+    count = {'n': 0, 'stale': 0, 'twice': 0}
 
     def answer(header, pub):
         count['n'] += 1
@@ -74,12 +76,17 @@ def test_nan_and_stale_commands_are_refused_and_reported(make_bench):
             stale = type(header)(stamp=type(header.stamp)(sec=header.stamp.sec + 3,
                                                           nanosec=header.stamp.nanosec))
             pub.publish(command(stale, (0.0, 0.0)))
+            count['stale'] += 1
         pub.publish(command(header, (3.2, 0.0)))  # hold (the valve never opens)
+        if count['n'] % 50 == 11:
+            pub.publish(command(header, (3.2, 0.0)))
+            count['twice'] += 1
     misbehaving(bench, answer)
     summary = bench.run(wait=10.0)
     kinds = {f['kind'] for f in faults(summary['bag'])}
     assert {'command_non_finite', 'command_stale'} <= kinds
-    assert summary['stale_commands'] > 0
+    assert 0 < summary['stale_commands'] <= count['stale']  # the repeats are not stale
+    assert summary['repeat_commands'] >= count['twice'] > 0
     assert summary['control_steps'] > 100  # it kept stepping on the good ones
 
 

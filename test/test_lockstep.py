@@ -18,6 +18,9 @@ def test_a_period_steps_once_its_command_and_reference_are_in():
     assert gate.take(reference_expected=True) == ((1.0, 2.0), 'r0')
     assert gate.steps == 1 and gate.now_ns == T0 + P and gate.pending is None
     assert gate.take(reference_expected=True) is None  # the next period needs its command
+    # the answer to a re-sent state of t_0, after the first stepped it: a repeat
+    assert not gate.offer(T0, (1.0, 2.0)) and (gate.repeats, gate.stale) == (1, 1)
+    assert not gate.offer(T0 - P, (1.0, 2.0)) and (gate.repeats, gate.stale) == (1, 2)
 
 
 def test_without_a_reference_the_gate_steps_on_the_command_alone():

@@ -40,13 +40,16 @@ class ReferenceTrack(Generic[T]):
 
 class LockstepGate(Generic[T]):
     """Period k steps once the command stamped t_k is in and, when a reference is
-    expected, the reference covers t_k. Commands stamped otherwise are counted stale."""
+    expected, the reference covers t_k. A repeat for t_k-1 (the answer to a re-sent
+    state, after the first answer stepped the period) is ignored and counted in
+    ``repeats``; commands stamped otherwise are counted stale."""
 
     def __init__(self, t0_ns: int, period_ns: int) -> None:
         self.t0_ns, self.period_ns = t0_ns, period_ns
         self.steps = 0
         self.pending: tuple[float, float] | None = None  # the command of t_k
         self.stale = 0
+        self.repeats = 0
         self.track: ReferenceTrack[T] = ReferenceTrack()
 
     @property
@@ -55,9 +58,13 @@ class LockstepGate(Generic[T]):
         return self.t0_ns + self.steps * self.period_ns
 
     def offer(self, stamp_ns: int, volts: tuple[float, float]) -> bool:
-        """A command arrived; False (and counted) if it is not for t_k."""
+        """A command arrived; False (and counted: a repeat or stale) if it is not for
+        t_k."""
         if stamp_ns != self.now_ns:
-            self.stale += 1
+            if self.steps and stamp_ns == self.now_ns - self.period_ns:
+                self.repeats += 1
+            else:
+                self.stale += 1
             return False
         self.pending = volts
         return True

@@ -159,8 +159,10 @@ class PlantNode(ParamNode):
         self.flush_batch()
 
     def counters(self) -> dict[str, int]:
-        """Steps taken, commands refused (stale stamp, non-finite), state re-sends."""
+        """Steps taken, commands refused (stale stamp, non-finite), repeats ignored (an
+        answer to a re-sent state), state re-sends."""
         return {'control_steps': self.gate.steps, 'stale_commands': self.gate.stale,
+                'repeat_commands': self.gate.repeats,
                 'rejected_commands': self.rejected_commands, 'resends': self.resends}
 
     def engine_cycle(self) -> float:
@@ -192,8 +194,10 @@ class PlantNode(ParamNode):
                 self.watchdog_tripped = False
                 self.fault('watchdog_recovered', 'commands are arriving again')
             return
+        stale = self.gate.stale
         if not self.gate.offer(msg.stamp_ns, volts):
-            self.refuse_stale(msg.stamp_ns)
+            if self.gate.stale > stale:  # not a repeat for the period just stepped
+                self.refuse_stale(msg.stamp_ns)
             return
         self.try_step()
 
