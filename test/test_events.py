@@ -157,9 +157,10 @@ def test_summary_has_percentiles_maxima_power_and_failed_catches():
 
 
 def test_a_valve_that_moves_before_its_command_opens_its_record_then():
-    """A controller that advances its release: the lift passes 5 % before the command
-    edge; the record opens there, finds its 1 % motion start in the history, and takes
-    the edge as its command when it comes."""
+    """A controller that advances its release: the valve moves before the command edge;
+    the record opens at the edge or at the lift's 50 % crossing, whichever comes first
+    (here together), finds its 1 % motion start and 5 % point in the history, and takes
+    the edge as its command."""
     det = EventDetector(LIFT)
     events = []
     for k in range(1200):
@@ -247,6 +248,28 @@ def rebounding_hold(det, heights, period=1.3e-3, speeds=(0.84, 0.77, 0.72), end=
         events += det.update(sample(t, LIFT if t > 2e-3 else 0.0, t >= 1e-3,
                                     gap_lower=gap if k >= 620 else 1e-3), imps)
     return events + det.flush()
+
+
+def test_a_high_rebound_is_a_bounce_of_its_record_not_the_next_transition():
+    """A hard landing's rebound of 0.6 mm takes the valve 10 % of its lift back toward
+    the seat (the open loop's 1.66 m/s openings rebound 0.58 mm): a bounce of the opening,
+    which then rests; no closing record opens before the valve crosses half its lift or
+    its command comes (at 5 % one opened at the rebound, and was scored a failed closing
+    57 ms before its command)."""
+    det, events, span = EventDetector(LIFT), [], 130
+    for k in range(3000):
+        t = k * DT
+        n, phase = divmod(k - 620, span)
+        gap = 6e-4 * math.sin(math.pi * phase / span) if n == 0 else 0.0
+        imps = [Impact(t, 'lower_pole', 1.66)] if k == 620 else \
+            [Impact(t, 'lower_pole', 1.2)] if k == 620 + span else []
+        lift = LIFT * min(max((t - 2e-3) / 4.2e-3, 0.0), 1.0) - gap
+        events += det.update(sample(t, lift, t >= 1e-3, gap_lower=gap if k >= 620 else 1e-3),
+                             imps)
+    ev, = events + det.flush()
+    assert ev.kind == 'opening' and ev.face_bounces == 1 and ev.settled and not ev.missed
+    assert ev.face_bounce_height == pytest.approx(6e-4, rel=1e-3)
+    assert ev.face_bounce_velocity == 1.2
 
 
 def test_every_rebound_of_a_hold_is_in_its_record_with_its_contact_speed():

@@ -3,9 +3,10 @@
 Measured the same way whatever the controller (SI; angles in crank degrees; the full
 definitions are in msg_docs/valve_events.md):
 
-* A record opens at the edge of the open command or, if the valve starts to move first
-  (a controller that advances its release to be on time), when the lift leaves its end
-  position by 5 % (``DEPARTURE``) toward the other end. ``command_time``,
+* A record opens at the edge of the open command or, if the valve moves first (a
+  controller that advances its release to be on time), when the lift crosses half its
+  travel (``DEPARTURE``) toward the other end, its earlier crossings found in the samples
+  before: a rebound, however high, is not a transition. ``command_time``,
   ``command_crank_deg``: the edge;
   ``requested_deg``: the crank angle at which the lift should cross half the full lift
   (the reference's ``open_deg`` or ``close_deg``).
@@ -51,8 +52,12 @@ import numpy as np
 from emva_ros.core.plant import Impact
 
 BOUNCE_HEIGHT = 5e-6  # m: a separation a position sensor resolves (2.4 um quantum)
-DEPARTURE = 0.05  # of the full lift: a valve that has moved this far has begun its transition
-HISTORY = 64  # periods of samples kept to find a departure's motion start
+# of the full lift: a valve that has moved this far has begun its transition. 5 % until
+# now: the open loop's 1.66 m/s landings rebound 0.58 mm, 7 % of the lift, and opened the
+# next transition's record 57 ms early at 600 rpm (a failed closing that never was)
+DEPARTURE = 0.5
+HISTORY = 0.015  # s of samples kept to find a departure's earlier crossings (more than a
+#                 flight from its motion start to its 50 % point takes)
 TURN_BACK = 5e-5  # m: a flight that falls back this far short of the face has failed
 LEVELS = ((0.01, 'motion_start'), (0.05, 't5'), (0.5, 't50'), (0.95, 't95'))
 
@@ -140,7 +145,7 @@ class EventDetector:
         self.current: ValveEvent | None = None
         self.prev: Sample | None = None
         self.at_open: bool | None = None  # the end the last transition went to
-        self.history: deque[Sample] = deque(maxlen=HISTORY)
+        self.history: deque[Sample] = deque()
         self.mark: tuple[float, float, float] | None = None  # energies at the last close
 
     def update(self, s: Sample, impacts: Iterable[Impact] = ()) -> list[ValveEvent]:
@@ -173,20 +178,24 @@ class EventDetector:
             if cur._rest_since is not None and s.t - cur._rest_since >= self.settle:
                 done.append(self._close(s, settled=True))
         self.history.append(s)
+        while s.t - self.history[0].t > HISTORY:
+            self.history.popleft()
         self.prev = s
         return done
 
     def _replay(self, ev: ValveEvent) -> None:
         """A record opened by the valve's departure: find its earlier crossings (motion
-        start) in the recent samples."""
+        start, 5 %) in the recent samples, the last of each (an earlier one was a
+        rebound's)."""
         if len(self.history) < 2:
             return
         opening = ev.kind == 'opening'
         samples = list(self.history)
         for a, b in zip(samples, samples[1:]):
             fa, fb = self._fraction(a, opening), self._fraction(b, opening)
-            if ev.motion_start is None and fa < 0.01 <= fb:
-                ev.motion_start = crossing(a.t, fa, b.t, fb, 0.01)
+            for level, name in LEVELS:
+                if level < DEPARTURE and fa < level <= fb:
+                    setattr(ev, name, crossing(a.t, fa, b.t, fb, level))
 
     def flush(self) -> list[ValveEvent]:
         """Close the record in progress (end of run)."""
