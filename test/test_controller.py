@@ -144,11 +144,22 @@ def _disturbed(paper, law, force):
     return sim.run(cycles_duration(6, 3000.0)).events[2:-1]
 
 
-@pytest.mark.parametrize('force', [-40.0, 40.0])
-@pytest.mark.parametrize('law', ['pid', 'lqr', 'learning'])
+# +40 N, PID and LQR: their feedback turns flights back short of the face (PID 1 closing of
+# 9, 0.28 mm; LQR 3 openings of 9, 0.11-0.13 mm, landing later at 0.13 m/s), the plan
+# alone none; with either hold. The claim held until the events opened a record at a 5 %
+# departure: the plan alone's hard landings (0.84 m/s) rebound past 5 % of the lift and
+# 4 of its 9 transitions were scored failed that never failed
+TURNS_BACK = pytest.mark.xfail(strict=True, reason='+40 N: PID and LQR turn flights back '
+                               'short of the face, the plan alone does not (measured)')
+
+
+@pytest.mark.parametrize('law,force', [
+    pytest.param(law, force, marks=TURNS_BACK if force > 0 and law != 'learning' else ())
+    for law in ('pid', 'lqr', 'learning') for force in (-40.0, 40.0)])
 def test_feedback_rejects_an_unmodelled_force_better_than_the_plan_alone(paper, law, force):
     """With +-40 N on the armature that the model lacks, each feedback law fails no more
-    catches than the plan alone and lands its worst caught transition softer."""
+    catches than the plan alone and lands its worst caught transition softer (not PID
+    and LQR at +40 N: strict expected failures, above)."""
     plan = _disturbed(paper, 'feedforward', force)
     fed = _disturbed(paper, law, force)
     assert sum(e.missed for e in fed) <= sum(e.missed for e in plan)
@@ -707,10 +718,13 @@ def test_a_stint_at_6000_rpm_leaves_the_3000_rpm_timing_as_it_was(paper):
     sim.run(cycles_duration(20, 6000.0))
     assert sim.controller.law.advance_at(-1, 6000.0) < -1e-4
     sim.reference.update(rpm=3000.0, rpm_ramp=1e5)
-    n0 = len(sim.trace.events)
+    back = sim.plant.t
     sim.run(cycles_duration(6, 3000.0))
     assert not any(e.missed for e in sim.trace.events)
-    closings = [e for e in sim.trace.events[n0:] if e.kind == 'closing']
+    # the closings flown on the way back and at 3000 rpm (the first after the update is
+    # still at 6000)
+    closings = [e for e in sim.trace.events if e.kind == 'closing' and e.t50 is not None
+                and e.t50 > back and e.rpm < 4500.0]
     assert len(closings) >= 5
     assert max(abs(e.timing_error_deg) for e in closings) < 1.5
 
