@@ -7,6 +7,7 @@ block, such as a sweep waiting on Dask); a second signal raises ``Stopped`` at o
 stuck drain cannot hold the process. SIGHUP (the parent is gone) is a stop request too,
 but repeats of it never stop at once. ``stop.exit_code`` is 128 + the signal (130 for
 SIGINT, 143 for SIGTERM, 129 for SIGHUP), or 0 if none came. The old handlers come back on exit.
+``stop_process`` stops a child process the same way from the parent's side.
 """
 from __future__ import annotations
 
