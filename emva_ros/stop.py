@@ -64,13 +64,14 @@ class StopSignals:
         return 0 if self.signum is None else 128 + self.signum
 
 
-def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> bool:
-    """Stop a child as a terminal's Ctrl-C would: SIGINT (it winds down: a bag closed),
-    SIGKILL if it has not exited after ``timeout`` [s]. True if it stopped on the SIGINT
-    (or had already exited), False if it had to be killed."""
+def stop_process(proc: subprocess.Popen, timeout: float = 10.0,
+                 signum: int = signal.SIGINT) -> bool:
+    """Stop a child as a terminal's Ctrl-C would: ``signum`` (SIGINT; it winds down: a bag
+    closed), SIGKILL if it has not exited after ``timeout`` [s]. True if it stopped on the
+    signal (or had already exited), False if it had to be killed."""
     if proc.poll() is not None:
         return True
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     try:
         proc.wait(timeout=timeout)
         return True

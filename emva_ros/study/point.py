@@ -167,7 +167,6 @@ def run_nodes(study: Study, setup: PointSetup) -> tuple[list[dict[str, Any]], st
             finally:
                 if own is not None:
                     stop_process(own)
-                    own.communicate()
         if done.returncode != 0:
             tail = (done.stderr.strip().splitlines() or ['(no output)'])[-1]
             raise RuntimeError(f'bench exited {done.returncode}: {tail}')

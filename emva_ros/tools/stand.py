@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from emva_ros.core.controller import CONTROLLER_TYPE
-from emva_ros.stop import StopSignals
+from emva_ros.stop import StopSignals, stop_process
 from emva_ros.tools.bench import isolate_dds
 from emva_ros.tools.ros2run import resolve
 
@@ -91,14 +91,8 @@ def main(argv: list[str] | None = None) -> int:
                   'the others', file=sys.stderr, flush=True)
         sig = stop.signum or signal.SIGINT
         for name in reversed(NODES):  # the logger last: it records the others' last words
-            if name in procs and procs[name].poll() is None:
-                procs[name].send_signal(sig)
-                try:
-                    procs[name].wait(timeout=15)
-                except subprocess.TimeoutExpired:
-                    print(f'stand: {name} did not stop in 15 s; killed', file=sys.stderr)
-                    procs[name].kill()
-                    procs[name].wait()
+            if name in procs and not stop_process(procs[name], 15.0, sig):
+                print(f'stand: {name} did not stop in 15 s; killed', file=sys.stderr)
     bad = [n for n, p in procs.items() if p.returncode not in (0, 128 + sig)]
     if failed or bad:
         print(f'stand: node(s) failed: {", ".join(sorted(set(failed) | set(bad)))}',
