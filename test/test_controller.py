@@ -135,31 +135,35 @@ def test_on_the_true_state_the_feedback_lands_softer_than_the_plan_alone(paper):
     assert held_pid < held_plan < plan_alone and held_pid <= 0.23
 
 
-def _disturbed(paper, law, force):
+def _disturbed(paper, law, force, settings=ControllerSettings()):
     """Events of 6 cycles at 3000 rpm through the sensors, a constant force [N] on the
     armature that the controller's model does not have (the first two transitions and
     the last, cut by the run's end, left out)."""
-    sim = bench(paper, law)
+    sim = bench(paper, law, settings=settings)
     sim.plant.set_armature_force(force)
     return sim.run(cycles_duration(6, 3000.0)).events[2:-1]
 
 
-# +40 N, PID and LQR: their feedback turns flights back short of the face (PID 1 closing of
-# 9, 0.28 mm; LQR 3 openings of 9, 0.11-0.13 mm, landing later at 0.13 m/s), the plan
-# alone none; with either hold. The claim held until the events opened a record at a 5 %
-# departure: the plan alone's hard landings (0.84 m/s) rebound past 5 % of the lift and
-# 4 of its 9 transitions were scored failed that never failed
-TURNS_BACK = pytest.mark.xfail(strict=True, reason='+40 N: PID and LQR turn flights back '
-                               'short of the face, the plan alone does not (measured)')
+# +40 N, PID: 1 closing of 9 turns back 0.28 mm short of the face (then lands at 0.43 m/s),
+# the plan alone none, with either hold. Traced to the seat rule (next test): once the
+# valve is estimated seated the law stops cancelling the estimated force, right for a
+# force on the valve (the seat carries it), wrong for this one on the armature, which
+# meets 40 N uncancelled over its last 1.5 mm; with the rule off (SEAT_BAND -1) none
+# turns back (measured). The observer cannot tell where its estimated force acts. The claim held until the events opened a record at a 5 %
+# departure: the plan alone's hard landings (0.84 m/s) rebound past 5 % of the lift and 4
+# of its 9 transitions were scored failed that never failed. LQR turned 3 openings of 9
+# back (0.11-0.13 mm) until ``catch_floor`` (test below)
+TURNS_BACK = pytest.mark.xfail(strict=True, reason='+40 N on the armature: PID turns a '
+                               'closing back once the seat rule stops cancelling the force')
 
 
 @pytest.mark.parametrize('law,force', [
-    pytest.param(law, force, marks=TURNS_BACK if force > 0 and law != 'learning' else ())
+    pytest.param(law, force, marks=TURNS_BACK if force > 0 and law == 'pid' else ())
     for law in ('pid', 'lqr', 'learning') for force in (-40.0, 40.0)])
 def test_feedback_rejects_an_unmodelled_force_better_than_the_plan_alone(paper, law, force):
     """With +-40 N on the armature that the model lacks, each feedback law fails no more
     catches than the plan alone and lands its worst caught transition softer (not PID
-    and LQR at +40 N: strict expected failures, above)."""
+    at +40 N: a strict expected failure, above)."""
     plan = _disturbed(paper, 'feedforward', force)
     fed = _disturbed(paper, law, force)
     assert sum(e.missed for e in fed) <= sum(e.missed for e in plan)
@@ -832,6 +836,17 @@ def test_the_catch_guard_catches_where_pid_flights_stall(paper):
         events = sim.run(cycles_duration(4, 3000.0)).events
         missed[guard] = sum(e.missed for e in events if e.kind == 'opening')
     assert missed[0.0] >= 3 and missed[0.5] == 0
+
+
+def test_the_catch_floor_keeps_lqr_from_braking_a_flight_into_a_turn_back(paper):
+    """+40 N on the armature, LQR, 3000 rpm, through the sensors: without ``catch_floor``
+    its feedback brakes the openings by taking the catching coil's pull away near the
+    face, and the springs turn 3 of 9 back short of it (measured); keeping 0.8 of the
+    plan's pull within 0.5 mm catches every one."""
+    failed = {floor: sum(e.missed for e in _disturbed(
+        paper, 'lqr', 40.0, ControllerSettings(catch_floor=floor))) for floor in (0.0, 0.8)}
+    assert failed[0.0] >= 2 and failed[0.8] == 0
+    assert ControllerSettings().catch_floor == 0.8
 
 
 def test_the_catch_guard_adds_pull_only_behind_the_plan(paper):

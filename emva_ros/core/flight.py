@@ -253,6 +253,18 @@ class ControllerSettings:
                                  'missing against the plan at the armature\'s position '
                                  '(beyond 0.1 m/s) added as pull over the remaining gap '
                                  '(0: off)')
+    # braking by the pull's absence near the face turns flights back: at +40 N on the
+    # armature LQR cut the catching coil 30 -> 4 A 1 mm out, the springs stopped the
+    # armature 0.11 mm short and the flux took about 1 ms to come back (3000 rpm, sensors).
+    # 0.8 by default: 3000 rpm, sensors, off -> on: LQR on the factors (80-100 % supply x
+    # -40, 0, +40 N on the valve) 15 -> 2 failed of 120, +40 N on the armature 3 -> 0 of 9;
+    # PID and learning unchanged there; 30 drawn actuators and the grid's first 30 (+-40
+    # N, 80 % supply, 3000 and 6000 rpm) within 2 failed catches and 0.01 m/s of landing
+    # p95 for every law; nominal 600-6000 rpm mixed within the noise (README, robustness)
+    catch_floor: float = setting(0.8, '1', 0.0, 1.0, name='catch_floor',
+                                 doc='PID, LQR, learning: within 0.5 mm of the face the '
+                                 "feedback takes away at most (1 - this) of the plan's "
+                                 'pull (0: off)')
     # a hold that does not pump its rebound: raised at full voltage while the armature
     # rebounds, the holding flux pulled it out weakly and back hard (re-contacts harder
     # than the landing). 0.85 by default: on the robustness grid (101 actuators, +-40 N,

@@ -16,7 +16,8 @@
   out of the loop (F = lambda^2 / 4 K_ka at a fixed flux), so one gain serves the whole
   stroke. The paper's gains (``gain_source: paper``) act in time, as eqs (28)-(30).
   Every gain is checked on the sampled model (one period of delay, the flux loop's lag)
-  and refused if the loop would be unstable.
+  and refused if the loop would be unstable. Within ``FLOOR_GAP`` of the face the
+  feedback may take away only part of the plan's pull (``catch_floor``).
 * ``LearningLaw``: the LQR plus run-to-run learning from the controller's own estimates:
   a slowdown of the final approach from the estimated landing speed (and, for seated
   closings, a pull before the seat).
@@ -55,6 +56,7 @@ GUARD_GAP = 3e-4  # m: the catch guard spreads a missing energy over at least th
 #                  (nearer the face the speed estimate's noise would make kilonewtons)
 GUARD_BAND = 0.1  # m/s: the catch guard acts on a speed this far below the plan's: twice
 #                   the speed estimate's noise in flight (0.05 m/s rms, default sensors)
+FLOOR_GAP = 5e-4  # m: within this gap ``catch_floor`` keeps a share of the plan's pull
 SEAT_BAND = 5e-5  # m: the estimated valve this close to its seat counts as seated
 REST = EngineSettings().min_dwell  # s: the soft plans fit an event that leaves them this
 #                                    rest between landing and release (the engine's default)
@@ -347,7 +349,13 @@ class PlanLaw(FlightLaw):
             flight.seat_tau, flight.seat_speed = flight.tau(m.t), d * m.v_a
         flight.landing = d * m.v_a
         pull = self.magnet.current_and_force(plan.flux_at(tau + self.ramp_lead), gap)[1]
-        return self.current_for(pull + self.correction(m, row, flight, tau), gap)
+        f = self.correction(m, row, flight, tau)
+        if (gap < FLOOR_GAP and self.s.catch_floor > 0.0 and self.path_domain
+                and flight.shift is not None):
+            # braking near the face by taking the pull away is a knife edge: the springs
+            # stop the armature short and the flux needs about 1 ms to come back
+            f = max(f, (self.s.catch_floor - 1.0) * pull)
+        return self.current_for(pull + f, gap)
 
     def correction(self, m: Measurement, row: Row, flight: Flight, tau: float) -> float:
         """Force [N] toward the target face added to the feed-forward pull."""
