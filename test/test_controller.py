@@ -149,10 +149,11 @@ def _disturbed(paper, law, force, settings=ControllerSettings()):
 # valve is estimated seated the law stops cancelling the estimated force, right for a
 # force on the valve (the seat carries it), wrong for this one on the armature, which
 # meets 40 N uncancelled over its last 1.5 mm; with the rule off (SEAT_BAND -1) none
-# turns back (measured). The observer cannot tell where its estimated force acts. The claim held until the events opened a record at a 5 %
-# departure: the plan alone's hard landings (0.84 m/s) rebound past 5 % of the lift and 4
-# of its 9 transitions were scored failed that never failed. LQR turned 3 openings of 9
-# back (0.11-0.13 mm) until ``catch_floor`` (test below)
+# turns back (measured). The observer cannot tell where its estimated force acts. The
+# claim held until the events opened a record at a 5 % departure: the plan alone's hard
+# landings (0.84 m/s) rebound past 5 % of the lift and 4 of its 9 transitions were
+# scored failed that never failed. LQR turned 3 openings of 9 back (0.11-0.13 mm) until
+# ``catch_floor`` (test below)
 TURNS_BACK = pytest.mark.xfail(strict=True, reason='+40 N on the armature: PID turns a '
                                'closing back once the seat rule stops cancelling the force')
 
