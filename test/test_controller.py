@@ -417,7 +417,10 @@ def test_the_closings_retard_puts_the_5000_rpm_valve_event_on_time(paper):
 def test_a_speed_change_switches_the_plans_between_flights_only(paper):
     """The engine speeds up from 3000 to 6000 rpm (2e5 rpm/s) while the valve runs: the
     law goes from its soft to its quick plans, the set never changes within a flight, and
-    no catch fails."""
+    no catch fails. Measured, not mended: on this sensor-noise seed (0); over seeds 0-7
+    the opening at about 4660 rpm fails on 2 of 8 (seeds 1 and 5: it stalls 0.18 mm out,
+    creeps in, and the closing's release comes before it touches; with the catch guard
+    at 0.5, 3 of 8)."""
     sim = bench(paper, 'pid', EngineSettings(rpm=3000.0))
     sim.run(cycles_duration(3, 3000.0))
     sim.reference.update(rpm=6000.0, rpm_ramp=2e5)
