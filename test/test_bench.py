@@ -134,7 +134,11 @@ def test_live_controller_swap_through_the_parameter_service(make_bench):
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
-    bench = make_bench('swap', controller='pid', cycles=6)
+    # paced at a hundredth of real time: a closing then lasts about half a second of wall
+    # time, longer than preparing the next law and the service round trips take on a
+    # loaded machine (as fast as possible, a closing landed before the swap in CI beside
+    # other runs)
+    bench = make_bench('swap', controller='pid', cycles=6, real_time_factor=0.01)
     ctl_node = bench.nodes['controller']
     client = ctl_node.create_client(SetParameters, '/controller/set_parameters')
     assert client.wait_for_service(timeout_sec=5.0)
