@@ -335,8 +335,8 @@ class PlanLaw(FlightLaw):
             elif d * (m.x_a - self.x_start) >= MOTION:
                 flight.shift = (m.t - flight.t0) - plan.motion_time  # re-time the plan here
         # on the path: the plan's point where the armature is; before it moves, in time
-        tau = plan.time_at(m.x_a) if self.path_domain and flight.shift is not None \
-            else flight.tau(m.t)
+        on_path = self.path_domain and flight.shift is not None
+        tau = plan.time_at(m.x_a) if on_path else flight.tau(m.t)
         row = plan.row(tau)
         if flight.t50 is None and d * (m.x_a - self.x50) >= 0.0:
             # between the samples (the estimate's previous one before x50), as the events
@@ -350,8 +350,7 @@ class PlanLaw(FlightLaw):
         flight.landing = d * m.v_a
         pull = self.magnet.current_and_force(plan.flux_at(tau + self.ramp_lead), gap)[1]
         f = self.correction(m, row, flight, tau)
-        if (gap < FLOOR_GAP and self.s.catch_floor > 0.0 and self.path_domain
-                and flight.shift is not None):
+        if on_path and gap < FLOOR_GAP and self.s.catch_floor > 0.0:
             # braking near the face by taking the pull away is a knife edge: the springs
             # stop the armature short and the flux needs about 1 ms to come back
             f = max(f, (self.s.catch_floor - 1.0) * pull)
