@@ -59,7 +59,10 @@ SUPPLY_TIME = 1e-3  # s: the measured supply's low-pass (its noise, not its sag)
 # near its face an estimate can be wrong (on a drawn actuator one turned back 18 um from
 # the model's face while the true armature was 0.21 mm short, still in the air), and
 # handing such a flight to the hold early would lose its catch. About one control period
-# of a 0.23 m/s approach.
+# of a 0.23 m/s approach. Nor while it still comes in (estimated speed toward the face, or
+# a new closest approach): a flight creeping in at 0.05-0.15 m/s was released 2 um short
+# and lost its catch (a speed ramp 3000 -> 6000 rpm, its opening at 4660 rpm: PID failed
+# it on 2 of 8 sensor seeds without its catch guard, 3 of 8 with it; waiting, 1 and 1)
 CONTACT_BAND = 2.5e-5
 # m: a held armature estimated this far off its face, after the hold has seen it on the
 # face, is rebounding (``hold_rebound``): four quanta of the position sensor, a fifth of
@@ -283,12 +286,15 @@ class ValveController:
 
     def _follow(self, m: Measurement, valve_open: bool) -> None:
         """Follow the flight in progress; end it at its face (captured: at contact, or
-        within ``CONTACT_BAND`` when the other transition is due) or at its timeout."""
+        within ``CONTACT_BAND`` and no longer coming in when the other transition is due)
+        or at its timeout."""
         f = self.flight
         assert f is not None
         gap = self.half - m.x_a if f.direction > 0 else m.x_a + self.half
         due = valve_open != (f.direction > 0)
-        captured = gap < self.law.capture_gap() or (due and f.least_gap < CONTACT_BAND)
+        coming_in = f.direction * m.v_a > 0.0 or gap < f.least_gap
+        captured = gap < self.law.capture_gap() or (due and f.least_gap < CONTACT_BAND
+                                                     and not coming_in)
         if gap < f.least_gap:
             f.least_gap = gap
         elif gap > f.least_gap + TURN_BACK and f.least_gap < self.half:
