@@ -246,13 +246,24 @@ class ControllerSettings:
                                       'before it, as a PWM duty); off: on the nearest '
                                       'period')
     # catch before soft: a flight that falls behind its plan's energy gets the pull that
-    # restores it over the remaining gap. Opt-in: measured on the robustness grid's
-    # conditions for every law, on the nominal and the spread alone for PID (README)
+    # restores it over the remaining gap. Opt-in for LQR and learning: on the nominal
+    # actuator at 6000 rpm it cost LQR 0.44 -> 0.51 m/s landing p95 and learning 0.28 ->
+    # 0.46 m/s and a failed catch; on the robustness grid's conditions it left their
+    # failed catches within 4 of 620 (README, the catch_guard study)
     catch_guard: float = setting(0.0, '1', 0.0, 10.0, name='catch_guard',
-                                 doc='PID, LQR, learning: fraction of the kinetic energy '
+                                 doc='LQR, learning: fraction of the kinetic energy '
                                  'missing against the plan at the armature\'s position '
                                  '(beyond 0.1 m/s) added as pull over the remaining gap '
                                  '(0: off)')
+    # PID's own, 0.5 by default: PID alone, 3000 rpm, sensors, off -> 0.5: the robustness
+    # grid (101 actuators, +-40 N on the valve, 80 % supply) 1167 -> 566 failed of 2020
+    # (6000 rpm 789 -> 283), 30 drawn actuators 67 -> 22 of 600, the factors 24 -> 9 of
+    # 120, +-40 N on the armature 1 and 3 -> 0 of 9; nominal 600-6000 rpm unchanged or
+    # better (5500 rpm landing p95 0.26 -> 0.23 m/s, timing p95 2.5 -> 1.9 deg); at full
+    # supply and -40 N on the valve landing p95 0.16 -> 0.23 m/s, its cost (README)
+    pid_catch_guard: float = setting(0.5, '1', 0.0, 10.0, name='pid.catch_guard',
+                                     doc='PID: its catch guard, as catch_guard is '
+                                     'LQR\'s and learning\'s (0: off)')
     # braking by the pull's absence near the face turns flights back: at +40 N on the
     # armature LQR cut the catching coil 30 -> 4 A 1 mm out, the springs stopped the
     # armature 0.11 mm short and the flux took about 1 ms to come back (3000 rpm, sensors).

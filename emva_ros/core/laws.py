@@ -52,8 +52,13 @@ SUPPLY_MAP = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2)  # supply / the model's, at whi
 #                                    flights are flown (supply_map; interpolated between)
 RAMP_LEADS = (0.0, 1e-4, 2e-4, 3e-4, 5e-4, 8e-4)  # s: the plans' ramp advances tried there
 ADVANCE_RPM = np.linspace(0.0, 8000.0, 17)  # rpm: breakpoints of the learnt release advance
-GUARD_GAP = 3e-4  # m: the catch guard spreads a missing energy over at least this gap
-#                  (nearer the face the speed estimate's noise would make kilonewtons)
+# m: the catch guard gives back a missing energy no nearer the face than this: nearer, the
+# speed estimate's noise against the plan's slow last approach made its pull (spread over
+# this gap until now: dividing by the gap itself would make kilonewtons) land nominal
+# closings harder (PID, 3000 rpm, 6 noise seeds: closing max 0.227 against 0.199 m/s),
+# and on the pid_catch_guard study's conditions it failed 192 and 60 catches of 620 at
+# 3000 and 6000 rpm against 186 and 54
+GUARD_GAP = 3e-4
 GUARD_BAND = 0.1  # m/s: the catch guard acts on a speed this far below the plan's: twice
 #                   the speed estimate's noise in flight (0.05 m/s rms, default sensors)
 FLOOR_GAP = 5e-4  # m: within this gap ``catch_floor`` keeps a share of the plan's pull
@@ -415,8 +420,8 @@ class FeedbackLaw(PlanLaw):
         if self.path_domain and flight.shift is not None:
             self.lag += (m.v_a - row[1]) * self.period
         f = d * self.feedback(m, row, flight)  # feedback() is a downward force
-        if self.s.catch_guard > 0.0 and self.path_domain and flight.shift is not None:
-            f += self.s.catch_guard * self.energy_pull(m, row, d)
+        if self.guard() > 0.0 and self.path_domain and flight.shift is not None:
+            f += self.guard() * self.energy_pull(m, row, d)
         if self.s.disturbance_rejection and m.x_v > self.model.seat + SEAT_BAND:
             # a force on the valve reaches the armature only while the valve is off its
             # seat: once seated the seat carries it, and cancelling it would brake the
@@ -424,15 +429,20 @@ class FeedbackLaw(PlanLaw):
             f -= d * m.disturbance
         return f
 
+    def guard(self) -> float:
+        """The catch guard's fraction (``catch_guard``) this law flies."""
+        return self.s.catch_guard
+
     def energy_pull(self, m: Measurement, row: Row, direction: int) -> float:
-        """Pull [N] toward the face that gives back, over the remaining gap (at least
-        ``GUARD_GAP``), the kinetic energy the moving mass lacks against the plan at its
-        position beyond the estimate's noise: M (v_plan^2 - (v + GUARD_BAND)^2) / (2 gap),
-        never negative (a flight ahead of its plan is the feedback's to brake)."""
+        """Pull [N] toward the face that gives back, over the remaining gap, the kinetic
+        energy the moving mass lacks against the plan at its position beyond the
+        estimate's noise: M (v_plan^2 - (v + GUARD_BAND)^2) / (2 gap), never negative (a
+        flight ahead of its plan is the feedback's to brake), and none within
+        ``GUARD_GAP`` of the face (the catch floor keeps the plan's pull there)."""
         d = direction
+        gap = self.model.half - d * m.x_a
         v_plan, v = d * row[1], max(d * m.v_a, 0.0) + GUARD_BAND
-        if v < v_plan:
-            gap = max(self.model.half - d * m.x_a, GUARD_GAP)
+        if v < v_plan and gap >= GUARD_GAP:
             return self.p.mechanics.moving_mass * (v_plan * v_plan - v * v) / (2.0 * gap)
         return 0.0
 
@@ -489,6 +499,9 @@ class PidLaw(FeedbackLaw):
 
     def designed(self) -> bool:
         return self.s.pid_gain_source == 'design'
+
+    def guard(self) -> float:
+        return self.s.pid_catch_guard
 
     def start(self, flight: Flight) -> None:
         super().start(flight)
