@@ -1,7 +1,9 @@
-# The catch guard (`catch_guard`, opt-in) on the robustness benchmark's conditions: the
-# closed loops with and without it, the nominal actuator and the first 30 drawn from the
-# design's spread, each with a valve force the model does not have (uniform +-40 N) and the
-# supply sagged to 80 %, through the sensors (the same draws for every law and guard).
+# The catch guard (`catch_guard`, opt-in for LQR and learning) on the robustness
+# benchmark's conditions: those laws with and without it, the nominal actuator and the
+# first 30 drawn from the design's spread, each with a valve force the model does not have
+# (uniform +-40 N) and the supply sagged to 80 %, through the sensors (the same draws for
+# every law and guard). PID's own guard (`pid.catch_guard`, 0.5 by default) is the
+# pid_catch_guard study.
 #   ros2 run emva_ros sweep catch_guard.yaml
 study: catch_guard
 base: bench.yaml
@@ -9,7 +11,7 @@ cycles: 10
 warmup_cycles: 20
 seed: 13
 grid:
-  controller: [pid, lqr, learning]
+  controller: [lqr, learning]
   catch_guard: [0.0, 0.5]
   rpm: [3000.0, 6000.0]
   actuator_seed: {range: [-1, 30]}

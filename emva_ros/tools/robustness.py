@@ -1,4 +1,4 @@
-"""The controllers' robustness benchmark: fourteen studies on Dask, one report.
+"""The controllers' robustness benchmark: fifteen studies on Dask, one report.
 
     python -m emva_ros.tools.robustness [--out DIR] [--doc docs/robustness.md]
                                         [--scheduler ADDR] [--workers N]
@@ -14,9 +14,10 @@ landing_goal.yaml and landing_goal_spread.yaml (how soft a landing the flight pl
 for against how long their flights take), seating.yaml and seating_factors.yaml (closings
 planned for the valve's seat too, plan_seating_goal, on the nominal actuator and off it),
 through the sensors but the envelope, and knowledge.yaml (the same laws with the true
-actuator as their model and/or the true state, for comparison) and catch_guard.yaml
-(the closed loops with and without ``catch_guard`` on the robustness grid's conditions,
-its first 30 drawn actuators), rebound_hold.yaml (every law with and without
+actuator as their model and/or the true state, for comparison), catch_guard.yaml (LQR
+and learning with and without ``catch_guard`` on the robustness grid's conditions, its
+first 30 drawn actuators) and pid_catch_guard.yaml (PID with and without its own,
+``pid.catch_guard``, there), rebound_hold.yaml (every law with and without
 ``hold.rebound``, nominal and 12 drawn actuators) and catch_floor.yaml (the closed loops
 with and without ``catch_floor`` on the factors' conditions); 20 warm-up cycles then 10 scored;
 resumes what a previous run left; writes each study's report and table under --out and
@@ -39,8 +40,8 @@ from emva_ros.study.spec import load_study
 STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'envelope.yaml',
            'stem.yaml',
            'landing_goal.yaml', 'landing_goal_spread.yaml', 'seating.yaml',
-           'seating_factors.yaml', 'knowledge.yaml', 'catch_guard.yaml', 'rebound_hold.yaml',
-           'catch_floor.yaml')
+           'seating_factors.yaml', 'knowledge.yaml', 'catch_guard.yaml',
+           'pid_catch_guard.yaml', 'rebound_hold.yaml', 'catch_floor.yaml')
 PAPER_GOAL = 0.23  # m/s, the seed paper's soft-landing goal
 
 
