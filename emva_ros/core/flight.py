@@ -249,18 +249,19 @@ class ControllerSettings:
     # restores it over the remaining gap. Opt-in for LQR and learning: on the nominal
     # actuator at 6000 rpm it cost LQR 0.44 -> 0.51 m/s landing p95 and learning 0.28 ->
     # 0.46 m/s and a failed catch; on the robustness grid's conditions it left their
-    # failed catches within 4 of 620 (README, the catch_guard study)
+    # failed catches within 5 of 620 (README, the catch_guard study)
     catch_guard: float = setting(0.0, '1', 0.0, 10.0, name='catch_guard',
                                  doc='LQR, learning: fraction of the kinetic energy '
                                  'missing against the plan at the armature\'s position '
                                  '(beyond 0.1 m/s) added as pull over the remaining gap '
                                  '(0: off)')
-    # PID's own, 0.5 by default: PID alone, 3000 rpm, sensors, off -> 0.5: the robustness
-    # grid (101 actuators, +-40 N on the valve, 80 % supply) 1167 -> 566 failed of 2020
-    # (6000 rpm 789 -> 283), 30 drawn actuators 67 -> 22 of 600, the factors 24 -> 9 of
-    # 120, +-40 N on the armature 1 and 3 -> 0 of 9; nominal 600-6000 rpm unchanged or
-    # better (5500 rpm landing p95 0.26 -> 0.23 m/s, timing p95 2.5 -> 1.9 deg); at full
-    # supply and -40 N on the valve landing p95 0.16 -> 0.23 m/s, its cost (README)
+    # PID's own, 0.5 by default. PID through the sensors, off -> 0.5 (docs/robustness.md):
+    # the robustness grid (101 actuators, +-40 N on the valve, 80 % supply) 1167 -> 562
+    # failed of 2020 at 3000 rpm, 789 -> 274 at 6000; 30 drawn actuators 67 -> 35 of 600;
+    # the factors 24 -> 9 of 120; nominal 600-6000 rpm unchanged within the noise (6000
+    # rpm timing p95 4.0 -> 3.2 deg); +-40 N on the armature 1 and 3 -> 0 of 9 (a test).
+    # Its cost seen: under -40 N on the valve from a cold start its closings fail 10 of 64
+    # against 1 (its openings 0 against 54: test_controller.py); the stem study 0 -> 2 of 80
     pid_catch_guard: float = setting(0.5, '1', 0.0, 10.0, name='pid.catch_guard',
                                      doc='PID: its catch guard, as catch_guard is '
                                      'LQR\'s and learning\'s (0: off)')
