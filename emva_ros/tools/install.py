@@ -45,15 +45,23 @@ def install(prefix: Path = Path(sys.prefix)) -> list[Path]:
 
 
 def compile_dynamics(prefix: Path = Path(sys.prefix)) -> None:
-    """Step a plant once: numba compiles ``core.dynamics`` into its cache. The plant file
-    is the one this install put in ``<prefix>/share`` (not whatever an ament index on the
-    environment would find first)."""
+    """Step a plant once and ask its magnet each question the controller asks: numba
+    compiles all of ``core.dynamics`` into its cache (a node that compiled it itself could
+    take a stop signal inside numba's compiler callbacks, which print the interrupt as an
+    ignored exception's traceback). The plant file is the one this install put in
+    ``<prefix>/share`` (not whatever an ament index on the environment would find first)."""
+    from emva_ros.core.magnet import make_magnet
     from emva_ros.core.params import load_plant_params
     from emva_ros.core.plant import Plant
-    plant = Plant(load_plant_params(prefix / 'share' / PACKAGE / 'config' / 'paper.yaml'))
+    params = load_plant_params(prefix / 'share' / PACKAGE / 'config' / 'paper.yaml')
+    plant = Plant(params)
     plant.reset('closed', current_upper=9.0)
     plant.step(0.0, 0.0)
     plant.signals()
+    magnet = make_magnet(params.magnet)
+    magnet.current_and_force(0.01, 1e-3)
+    magnet.flux(1.0, 1e-3)
+    magnet.current_for_force(100.0, 1e-3)
 
 
 if __name__ == '__main__':
