@@ -4,7 +4,8 @@ colcon does this through setup.cfg; a pip install into a venv puts console scrip
 ``bin/`` instead, which ros2run never searches. ``python -m emva_ros.tools.install`` writes a
 launcher per console script into ``<sys.prefix>/lib/emva_ros/`` (same interpreter, same
 entry point). The names come from the installed package metadata (setup.py's list).
-It also compiles the plant's dynamics once, so that no node pays numba's compile time.
+It also compiles all of core.dynamics once (the plant's equations and the magnet inversions
+the controller asks), so that no node pays numba's compile time.
 """
 from __future__ import annotations
 
