@@ -298,9 +298,16 @@ def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
     with StopSignals() as stop:
         try:
             with rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO):
+                interruptible = getattr(make_node, 'STOP_WHILE_BUILDING', False)
+                if interruptible:
+                    # numba's code loaded first: a stop raised inside its loader's
+                    # callbacks is swallowed with a traceback printed (measured)
+                    from emva_ros.core.params import load_plant_params
+                    from emva_ros.tools.install import warm_dynamics
+                    warm_dynamics(load_plant_params('paper.yaml'))
                 # a stop while the node is built (the controller's flight plans: seconds,
                 # more on a loaded machine) ends it at once: there is nothing yet to close
-                stop.interrupt = getattr(make_node, 'STOP_WHILE_BUILDING', False)
+                stop.interrupt = interruptible
                 try:
                     node = make_node()
                 except ConfigError as exc:

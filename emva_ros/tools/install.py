@@ -13,6 +13,10 @@ import stat
 import sys
 from importlib.metadata import distribution
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from emva_ros.core.params import PlantParams
 
 PACKAGE = 'emva_ros'
 LAUNCHER = """#!{python}
@@ -51,10 +55,15 @@ def compile_dynamics(prefix: Path = Path(sys.prefix)) -> None:
     take a stop signal inside numba's compiler callbacks, which print the interrupt as an
     ignored exception's traceback). The plant file is the one this install put in
     ``<prefix>/share`` (not whatever an ament index on the environment would find first)."""
-    from emva_ros.core.magnet import make_magnet
     from emva_ros.core.params import load_plant_params
+    warm_dynamics(load_plant_params(prefix / 'share' / PACKAGE / 'config' / 'paper.yaml'))
+
+
+def warm_dynamics(params: PlantParams) -> None:
+    """Call every compiled function of ``core.dynamics`` once on ``params`` (numba
+    compiles or loads it now, not later)."""
+    from emva_ros.core.magnet import make_magnet
     from emva_ros.core.plant import Plant
-    params = load_plant_params(prefix / 'share' / PACKAGE / 'config' / 'paper.yaml')
     plant = Plant(params)
     plant.reset('closed', current_upper=9.0)
     plant.step(0.0, 0.0)
