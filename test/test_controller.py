@@ -863,7 +863,7 @@ def test_the_catch_guard_adds_pull_only_behind_the_plan(paper):
     otherwise, nor within GUARD_GAP of the face."""
     from emva_ros.core.flight import Measurement
     from emva_ros.core.laws import GUARD_BAND, GUARD_GAP, PidLaw
-    law = PidLaw(paper, ControllerSettings(catch_guard=1.0), 1e-4)
+    law = PidLaw(paper, ControllerSettings(pid_catch_guard=1.0), 1e-4)
     half, mass = law.model.half, paper.mechanics.m_a + paper.mechanics.m_v
     x = half - 1e-3  # 1 mm from the lower face, opening
     row = (x, 1.0, 0.0, 0.0, 0.5)

@@ -292,10 +292,11 @@ class ValveController:
         assert f is not None
         gap = self.half - m.x_a if f.direction > 0 else m.x_a + self.half
         due = valve_open != (f.direction > 0)
-        coming_in = f.direction * m.v_a > 0.0 or gap < f.least_gap
+        closer = gap < f.least_gap  # a new closest approach
+        coming_in = closer or f.direction * m.v_a > 0.0
         captured = gap < self.law.capture_gap() or (due and f.least_gap < CONTACT_BAND
                                                      and not coming_in)
-        if gap < f.least_gap:
+        if closer:
             f.least_gap = gap
         elif gap > f.least_gap + TURN_BACK and f.least_gap < self.half:
             # fell back on its way in, past mid-stroke (a release from a fresh landing

@@ -417,11 +417,13 @@ class FeedbackLaw(PlanLaw):
             # estimates can steer (docs: plan_seating_goal)
             return self.seat_pull(d)
         row = self.reference(m, row, flight)
-        if self.path_domain and flight.shift is not None:
+        on_path = self.path_domain and flight.shift is not None
+        if on_path:
             self.lag += (m.v_a - row[1]) * self.period
         f = d * self.feedback(m, row, flight)  # feedback() is a downward force
-        if self.guard() > 0.0 and self.path_domain and flight.shift is not None:
-            f += self.guard() * self.energy_pull(m, row, d)
+        guard = self.guard()
+        if on_path and guard > 0.0:
+            f += guard * self.energy_pull(m, row, d)
         if self.s.disturbance_rejection and m.x_v > self.model.seat + SEAT_BAND:
             # a force on the valve reaches the armature only while the valve is off its
             # seat: once seated the seat carries it, and cancelling it would brake the
