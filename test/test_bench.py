@@ -324,6 +324,29 @@ def test_a_controller_made_for_another_control_period_refuses_the_plant(make_ben
     assert ref.refusal.startswith('sample_period: 0.0003 s differs')
 
 
+def test_the_controller_answers_no_period_before_the_plant_info(make_bench):
+    """The controller's estimator is made from the plant's emva/plant_info (its sensors'
+    datasheet, its start time): a measurement that comes before it is not answered, so
+    that whether the latched info or the first measurement is delivered first (DDS
+    decides) never changes a lockstep run's first answers. Before this rule two
+    identical open-loop runs differed from t_1 on in 3 of 15 pairs (the two-runs test)."""
+    from emva_ros.nodes.common import json_msg
+    from emva_ros.wire import schema
+    from emva_ros.wire.cdr import Joints
+    from emva_ros.core.reference import EngineReference
+    bench = make_bench('uninformed', controller='open_loop', cycles=1)
+    plant, ctl, ref = bench.plant, bench.nodes['controller'], bench.nodes['reference']
+    t0 = plant.gate.now_ns  # nothing spun yet: nothing delivered; t_0 by hand
+    engine = EngineReference(ref.settings, ref.value('start_crank_deg'), t0 * 1e-9)
+    ctl.references.replace([t0], [engine.sample()])
+    reading = schema.SENSORS_LAYOUT.pack(schema.sensors_record(plant.rig.read(
+        plant.plant.signals())))
+    ctl.on_measurement(Joints(t0, *reading))
+    assert ctl.answered is None  # measurement and reference in, the plant's info not
+    ctl.on_plant_info(json_msg(plant.info()))
+    assert ctl.answered == t0  # answered as the info came
+
+
 def test_the_summary_says_which_actuator_sensing_and_model_it_ran(make_bench):
     """A drawn actuator (seed 3): the plant simulates that instance, the controller keeps
     the nominal model and acts through its sensors; summary.json and the bag say so."""

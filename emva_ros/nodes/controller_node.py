@@ -82,6 +82,11 @@ class ControllerNode(ParamNode):
         self._ready_lock = threading.Lock()
         self._preparing = 0
         self.refusal: str | None = None  # why this controller does not answer the plant
+        # the plant's emva/plant_info (latched): its sensors' datasheet and start time make
+        # the estimator; no period is answered before it (else the first answers would
+        # come from a default observer, or not, as DDS delivers: a lockstep run must not
+        # depend on which of two topics matched first)
+        self.informed = False
         self.pub = self.publisher(JointState, schema.COMMAND, LOOP_QOS)
         self.pub_events = self.publisher(String, schema.CONTROLLER_EVENTS, EVENT_QOS)
         self.pub_faults = self.publisher(String, schema.FAULTS, EVENT_QOS)
@@ -222,6 +227,9 @@ class ControllerNode(ParamNode):
         self.estimator = self.make_estimator()
         if isinstance(self.estimator, Observer):
             self.estimator.reset('closed', self.ctl.settings.hold_current, 0.0, start)
+        self.informed = True
+        if self.latest is not None:
+            self.try_answer()
 
     # -- loop ---------------------------------------------------------------------------
     def on_measurement(self, msg: Joints) -> None:
@@ -239,7 +247,7 @@ class ControllerNode(ParamNode):
         """Answer period t_k once its reference (when there is a reference) is in."""
         msg = self.latest
         ns = msg.stamp_ns
-        if ns == self.answered or self.refusal:
+        if ns == self.answered or self.refusal or not self.informed:
             return
         if self.has_reference():
             r = self.references.at(ns)
