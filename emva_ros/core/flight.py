@@ -255,14 +255,21 @@ class ControllerSettings:
                                  'missing against the plan at the armature\'s position '
                                  '(beyond 0.1 m/s) added as pull over the remaining gap '
                                  '(0: off)')
-    # PID's own, 0.5 by default. PID through the sensors, off -> 0.5 (docs/robustness.md):
-    # the robustness grid (101 actuators, +-40 N on the valve, 80 % supply) 1167 -> 562
-    # failed of 2020 at 3000 rpm, 789 -> 274 at 6000; 30 drawn actuators 67 -> 35 of 600;
-    # the factors 24 -> 9 of 120; nominal 600-6000 rpm unchanged within the noise (6000
-    # rpm timing p95 4.0 -> 3.2 deg); +-40 N on the armature 1 and 3 -> 0 of 9 (a test).
-    # Its cost seen: under -40 N on the valve from a cold start its closings fail 10 of 64
-    # against 1 (its openings 0 against 54: test_controller.py); the stem study 0 -> 2 of 80
-    pid_catch_guard: float = setting(0.5, '1', 0.0, 10.0, name='pid.catch_guard',
+    # PID's own, 1 by default: the pull that gives back all the kinetic energy missing.
+    # PID through the sensors, off -> 0.5 (docs/robustness.md then): the robustness grid
+    # (101 actuators, +-40 N on the valve, 80 % supply) 1167 -> 562 failed of 2020 at 3000
+    # rpm, 789 -> 274 at 6000; 30 drawn actuators 67 -> 35 of 600; the factors 24 -> 9 of
+    # 120; +-40 N on the armature 1 and 3 -> 0 of 9 (a test). 0.5 -> 1 (offline, the same
+    # points): the grid 562 -> 439 at 3000 rpm (within the envelope 83 -> 43), 274 -> 181
+    # at 6000 (1 -> 7); 30 drawn actuators 35 -> 28 (their median landing p95 0.33 ->
+    # 0.37 m/s); nominal, 6 noise seeds x 10 cycles, landing p95 within 0.01 m/s, the
+    # worst closing at 3000 rpm 0.20 -> 0.25 m/s. Traced (grid, actuator 30, -39 N, 80 %):
+    # openings fall behind from 1.5 ms before the 50 % point; at 0.5 the pull came too
+    # late for the flux to rise at 19 V, and the armature turned back 0.47 mm short.
+    # Its cost seen at 0.5: under -40 N on the valve from a cold start its closings fail 10
+    # of 64 against 1 (its openings 0 against 54: test_controller.py); the stem study 0 ->
+    # 2 of 80
+    pid_catch_guard: float = setting(1.0, '1', 0.0, 10.0, name='pid.catch_guard',
                                      doc='PID: its catch guard, as catch_guard is '
                                      'LQR\'s and learning\'s (0: off)')
     # braking by the pull's absence near the face turns flights back: at +40 N on the

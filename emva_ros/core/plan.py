@@ -10,11 +10,14 @@ the pull follow the rising spring load into the face.
 
 (flux, ramp_time) are searched on the model (``Plant`` with the sequencer: release drag,
 stem compliance, lash, damping are the model's): the earliest landing at or below
-``plan_landing_goal``, else the softest, within ``plan_max_time``. The softer the goal, the
-longer the final approach: on the paper's actuator the opening plan lands at 0.078 m/s
-8.7 ms after its release with the default 0.05 m/s goal, at 0.207 m/s after 7.6 ms with
-the paper's 0.23 m/s (docs/robustness.md, ``landing_goal``). The model's trajectory under
-the chosen profile (armature and valve, position and velocity, lift) is the reference.
+``plan_landing_goal``, else the softest, within ``plan_max_time``, of the profiles that do
+not stall (``stalls``: slower than 0.05 m/s within 1 mm of the face; one that does is
+taken only where none other lands). The softer the goal, the longer the final approach:
+on the paper's actuator the opening plan lands at 0.147 m/s 8.3 ms after its release with
+the default 0.05 m/s goal (the softest, 0.078 m/s after 8.7 ms, stops its model armature
+0.17 mm out), at 0.207 m/s after 7.6 ms with the paper's 0.23 m/s (docs/robustness.md,
+``landing_goal``). The model's trajectory under the chosen profile (armature and valve,
+position and velocity, lift) is the reference.
 
 A closing can be planned for the valve's seat as well (``plan_seating_goal`` > 0): with
 Table 2's soft stem the valve meets its seat while the armature is still about 0.9 mm from
@@ -63,6 +66,18 @@ Row = tuple[float, float, float, float, float]  # x_a, v_a, x_v, v_v, lift fract
 CREEP_SPEED, CREEP_BRAKING, CREEP_GAIN, CREEP_LANDING = 1.0, 400.0, 6000.0, 0.15
 SEATED_WINDOW = 1.5
 ARRIVAL_BAND = 5e-6  # m: a model valve stopped this close to its seat has arrived (a bounce)
+# A profile whose model armature slows below STALL_SPEED (or below its landing speed, if
+# slower) within STALL_REACH of its face stalls there: the search takes one only where no
+# other lands. On the paper's actuator the softest opening (0.078 m/s, 8.7 ms) stops its
+# model armature 0.17 mm out (-0.004 m/s at its slowest) and creeps in; a law tracking
+# that path follows it into the stall, and an actuator a little weaker than the model
+# turns back there (the robustness grid, 3000 rpm: PID's openings turned back 0.29-0.47
+# mm short). Measured offline on the grid's points, the old plan -> this rule: failed
+# catches within the envelope PID 43 -> 19 of 2020 (pid.catch_guard 1), LQR 20 -> 15,
+# learning 38 -> 29, the plan alone 75 -> 67; 30 drawn actuators PID 28 -> 27, LQR 16 ->
+# 11. Its cost: nominal landing p95 (6 noise seeds x 10 cycles) PID 0.175 -> 0.205 m/s,
+# LQR 0.207 -> 0.231, learning 0.265 -> 0.287; the quick plans (6000 rpm) unchanged
+STALL_SPEED, STALL_REACH = 0.05, 1e-3  # m/s, m
 RAMP_SLOPES = (8.0, 12.0, 16.0, 22.0)  # Wb/s: the seated closings' catch-flux ramps (the
 #                                        supply's 24 V slews at most 24 Wb/s at zero current)
 
@@ -273,6 +288,21 @@ def _fly(p: PlantParams, direction: int, settings: ControllerSettings, period: f
     return _flight(p, direction, settings, period, law, False, pull)[:3]
 
 
+def stalls(p: PlantParams, direction: int, path: Sequence[Row], landing: float) -> bool:
+    """Whether the model armature's speed toward its face falls below STALL_SPEED (or
+    its ``landing`` speed [m/s], if slower) within STALL_REACH of the face, before it."""
+    half, floor = ValveGeometry(p).half, min(STALL_SPEED, landing)
+    return any(0.0 < half - direction * x < STALL_REACH and direction * v < floor
+               for x, v, *_ in path)
+
+
+def _profile(p: PlantParams, direction: int, settings: ControllerSettings, period: float,
+             flux: float, ramp: float, soft: float) -> tuple[float, float, bool]:
+    """(landing speed, landing time, whether it stalls) of a profile on the model."""
+    speed, t, path = _fly(p, direction, settings, period, flux, ramp, soft)
+    return speed, t, math.isfinite(speed) and stalls(p, direction, path, speed)
+
+
 class _SeatedFlight(_ModelFlight):
     """A closing flown for the seat on the model (how a seated plan is found): zero catch
     flux until ``ramp_time``, then a ramp at ``slope`` [Wb/s] until the valve seats; from
@@ -371,11 +401,11 @@ def seat_gain(p: PlantParams, settings: ControllerSettings, period: float, ramp:
 
 @functools.lru_cache(maxsize=32)
 def _coarse(p: PlantParams, direction: int, settings: ControllerSettings, period: float
-            ) -> tuple[tuple[float, float, float, float], ...]:
-    """(landing speed, landing time, flux, ramp) of the coarse grid of profiles: flown
-    once for every landing goal (``settings`` come without one)."""
+            ) -> tuple[tuple[float, float, bool, float, float], ...]:
+    """(landing speed, landing time, stalls, flux, ramp) of the coarse grid of profiles:
+    flown once for every landing goal (``settings`` come without one)."""
     soft = soft_capture_flux(p, settings, direction)
-    return tuple((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
+    return tuple((*_profile(p, direction, settings, period, f, r, soft), f, r)
                  for f in np.linspace(0.1, 1.0, 10) * soft
                  for r in np.arange(0.0, settings.plan_max_time, 0.5e-3))
 
@@ -388,7 +418,7 @@ def quick_profile(p: PlantParams, direction: int, settings: ControllerSettings,
                   period: float, f0: float, r0: float, soft: float
                   ) -> tuple[float, float] | None:
     """(flux, ramp_time) of a quick plan: on a fine grid around the coarse softest profile
-    (f0, r0), the earliest landing at or below the goal whose flights with
+    (f0, r0), the earliest landing at or below the goal that does not stall whose flights with
     ``plan_quick_probe`` N more and less pull on the armature land at or below it too;
     None if none does.
 
@@ -401,10 +431,11 @@ def quick_profile(p: PlantParams, direction: int, settings: ControllerSettings,
     1 deg short of the plans' flights instead of 30 (README: the quick plans)."""
     goal, probe = settings.plan_landing_goal, settings.plan_quick_probe
     nf, nr = QUICK_SPAN
-    flown = ((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
+    flown = ((*_profile(p, direction, settings, period, f, r, soft), f, r)
              for f in (1.0 + np.arange(-nf, nf + 1) * QUICK_FLUX) * f0
              for r in np.clip(r0 + np.arange(-nr, nr + 1) * QUICK_RAMP, 0.0, None))
-    for _, _, f, r in sorted((t, v, f, r) for v, t, f, r in flown if v <= goal):
+    for _, _, f, r in sorted((t, v, f, r) for v, t, stall, f, r in flown
+                             if v <= goal and not stall):
         if all(_fly(p, direction, settings, period, f, r, soft, side * probe)[0] <= goal
                for side in (-1.0, 1.0)):
             return f, r
@@ -414,23 +445,30 @@ def quick_profile(p: PlantParams, direction: int, settings: ControllerSettings,
 @functools.lru_cache(maxsize=32)
 def _plan(p: PlantParams, direction: int, settings: ControllerSettings, period: float,
           quick: bool = False) -> tuple[float, float, float, float, tuple[Row, ...]]:
-    """Search (flux, ramp time) on the model: the coarse grid, then around its best (a
-    quick plan: ``quick_profile`` where it finds one). Returns (flux, ramp_time,
-    soft_flux, landing_speed, trajectory)."""
+    """Search (flux, ramp time) on the model: the coarse grid, then around its softest
+    profile and its softest that does not stall (a quick plan: ``quick_profile`` around
+    the softest, where it finds one). Returns (flux, ramp_time, soft_flux,
+    landing_speed, trajectory)."""
     goal, soft = settings.plan_landing_goal, soft_capture_flux(p, settings, direction)
 
     def best(flights):
-        """The earliest landing at or below the goal first, then the softest."""
-        return min((t if speed <= goal else math.inf, speed, flux, ramp)
-                   for speed, t, flux, ramp in flights)
+        """The earliest landing at or below the goal that does not stall first, then the
+        softest that does not, then the softest."""
+        return min((t if speed <= goal and not stall else math.inf, stall, speed, flux, ramp)
+                   for speed, t, stall, flux, ramp in flights)
 
-    _, _, f0, r0 = best(_coarse(p, direction, replace(settings, plan_landing_goal=0.0),
-                                period))
+    coarse = _coarse(p, direction, replace(settings, plan_landing_goal=0.0), period)
+    f0, r0 = min((speed, flux, ramp) for speed, _, _, flux, ramp in coarse)[1:]
     found = quick_profile(p, direction, settings, period, f0, r0, soft) if quick else None
     if found is None:
-        _, speed, f1, r1 = best((*_fly(p, direction, settings, period, f, r, soft)[:2], f, r)
-                                for f in np.linspace(0.94, 1.06, 5) * f0
-                                for r in np.clip(r0 + np.arange(-2, 3) * 1.25e-4, 0.0, None))
+        # a stall is a knife edge in flux: the softest profile that lands without one can
+        # lie in another pocket of the grid than the softest (config/light.yaml's opening)
+        centers = {(f0, r0), tuple(best(coarse)[-2:])}
+        _, _, speed, f1, r1 = best(
+            (*_profile(p, direction, settings, period, f, r, soft), f, r)
+            for fc, rc in sorted(centers)
+            for f in np.linspace(0.94, 1.06, 5) * fc
+            for r in np.clip(rc + np.arange(-2, 3) * 1.25e-4, 0.0, None))
         if not math.isfinite(speed):
             raise ValueError(f'no flux profile catches the armature within '
                              f'plan_max_time = {settings.plan_max_time} s')
