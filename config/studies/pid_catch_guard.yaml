@@ -1,4 +1,5 @@
-# PID's catch guard (`pid.catch_guard`, 0.5 by default; 0: off) on the robustness
+# PID's catch guard (`pid.catch_guard`, 1 by default, 0.5 until its last change; 0: off;
+# here off and 0.5, the robustness grid flies the default) on the robustness
 # benchmark's conditions, as the catch_guard study flies LQR and learning: the nominal
 # actuator and the first 30 drawn from the design's spread, each with a valve force the
 # model does not have (uniform +-40 N) and the supply sagged to 80 %, through the sensors
