@@ -389,15 +389,20 @@ def test_a_second_actuator_design_runs_end_to_end(make_bench):
 def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
     """hold_current re-plans both flights (about a second each): the set returns at
     once, the plan is made in a thread while the loop keeps stepping on the present law,
-    and the new value is in effect from a period after (controller_events 'applied')."""
+    and the new value is in effect from a period after (controller_events 'applied').
+    The run is long enough to outlast the set-up (400 cycles; it ends at 'applied'): the
+    re-plan takes 8.9 s offline (6.1 before the plan search checked for stalls), 6-16 s
+    in the node beside the loop, which stepped 94 to 7900 periods meanwhile (7 runs, some
+    beside two busy processes); 40 cycles (16000 periods) left too little margin (seen
+    failing once in a loaded run)."""
     from rclpy.parameter import Parameter
-    bench = make_bench('replan', controller='pid', cycles=40)
+    bench = make_bench('replan', controller='pid', cycles=400)
     ctl_node = bench.nodes['controller']
     events = []
     from std_msgs.msg import String
     ctl_node.create_subscription(String, 'emva/controller_events',
                                  lambda m: events.append(json.loads(m.data)), 10)
-    done = bench.plant.stop_at_cycle(40)
+    done = bench.plant.stop_at_cycle(400)
     spin_until(bench.executor, lambda: bench.cycle() >= 1.0, timeout=60, what='cycle 1')
     hold = ctl_node.ctl.settings.hold_current
     result = ctl_node.set_parameters([Parameter('hold_current', value=hold * 1.1)])[0]
@@ -412,9 +417,8 @@ def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
     assert applied['parameters'] == ['hold_current'] and applied['prepared_in_s'] > 0.2
     steps = bench.plant.gate.steps - steps0
     print(f'{steps} periods stepped in {applied["prepared_in_s"]:.2f} s of preparation')
-    # it kept stepping meanwhile (a set-up in the callback stepped none), far slower: the
-    # set-up holds the interpreter most of the time (since the quick plans share the soft
-    # ones' search it takes about 0.8 s: 100-260 periods alone, 19 in a loaded full suite)
+    # it kept stepping meanwhile (a set-up in the callback stepped none), slower: the
+    # set-up holds the interpreter part of the time
     assert steps >= 5
     assert ctl_node.ctl.settings.hold_current == pytest.approx(hold * 1.1)
     assert not done.done()
