@@ -387,12 +387,13 @@ def test_a_second_actuator_design_runs_end_to_end(make_bench):
 
 
 def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
-    """hold_current re-plans both flights (about a second each): the set returns at
+    """hold_current re-plans both flights (seconds each): the set returns at
     once, the plan is made in a thread while the loop keeps stepping on the present law,
     and the new value is in effect from a period after (controller_events 'applied').
     The run is long enough to outlast the set-up (400 cycles; it ends at 'applied'): the
-    re-plan takes 8.9 s offline (6.1 before the plan search checked for stalls), 6-16 s
-    in the node beside the loop, which stepped 94 to 7900 periods meanwhile (7 runs, some
+    re-plan takes 4.6-8.9 s offline (the same 2124 model flights as before the plan search
+    checked for stalls, 5.3-6.1 s then: the spread is run-to-run), 6-16 s in the node
+    beside the loop, which stepped 94 to 7900 periods meanwhile (7 runs, some
     beside two busy processes); 40 cycles (16000 periods) left too little margin (seen
     failing once in a loaded run)."""
     from rclpy.parameter import Parameter
