@@ -388,14 +388,12 @@ def test_a_second_actuator_design_runs_end_to_end(make_bench):
 
 def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
     """hold_current re-plans both flights (seconds each): the set returns at
-    once, the plan is made in a thread while the loop keeps stepping on the present law,
-    and the new value is in effect from a period after (controller_events 'applied').
-    The run is long enough to outlast the set-up (400 cycles; it ends at 'applied'): the
-    re-plan takes 4.6-8.9 s offline (the same 2124 model flights as before the plan search
-    checked for stalls, 5.3-6.1 s then: the spread is run-to-run), 6-16 s in the node
-    beside the loop, which stepped 94 to 7900 periods meanwhile (7 runs, some
-    beside two busy processes); 40 cycles (16000 periods) left too little margin (seen
-    failing once in a loaded run)."""
+    once, the plan is made by the planner's worker process while the loop keeps stepping
+    on the present law, and the new value is in effect from a period after
+    (controller_events 'applied'). The run is long enough to outlast the set-up (400
+    cycles, 160000 periods; it ends at 'applied'): the re-plan takes 5-9 s, 6-16 s when
+    it was made in a thread beside the loop, which then stepped only 94 to 7900 periods
+    meanwhile (the benchmark's 'live re-plan' rows compare the two)."""
     from rclpy.parameter import Parameter
     bench = make_bench('replan', controller='pid', cycles=400)
     ctl_node = bench.nodes['controller']
@@ -418,8 +416,7 @@ def test_a_live_change_that_replans_does_not_stall_the_loop(make_bench):
     assert applied['parameters'] == ['hold_current'] and applied['prepared_in_s'] > 0.2
     steps = bench.plant.gate.steps - steps0
     print(f'{steps} periods stepped in {applied["prepared_in_s"]:.2f} s of preparation')
-    # it kept stepping meanwhile (a set-up in the callback stepped none), slower: the
-    # set-up holds the interpreter part of the time
+    # it kept stepping meanwhile (a set-up in the callback stepped none)
     assert steps >= 5
     assert ctl_node.ctl.settings.hold_current == pytest.approx(hold * 1.1)
     assert not done.done()

@@ -27,6 +27,7 @@ Directions: ``d = +1`` for an opening (toward the lower face), ``-1`` for a clos
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -84,9 +85,11 @@ class ValveController:
     """The sequencer plus the active flight law; ``step`` gives (V_upper, V_lower) [V]."""
 
     def __init__(self, p: PlantParams, settings: ControllerSettings = ControllerSettings(),
-                 law: str | FlightLaw = 'pid', period: float = 1e-4, phase: str = 'closed'
-                 ) -> None:
+                 law: str | FlightLaw = 'pid', period: float = 1e-4, phase: str = 'closed',
+                 setup: Callable[[FlightLaw], None] | None = None) -> None:
         self.actuator = describe(p)
+        # makes a law's slow set-up: here (its prepare), or e.g. in another process
+        self.setup: Callable[[FlightLaw], None] = setup or (lambda law: law.prepare())
         self.p, self.settings, self.period = p, settings.for_actuator(self.actuator), period
         self.magnet = make_magnet(p.magnet)
         self.half = 0.5 * p.stroke
@@ -110,19 +113,19 @@ class ValveController:
     def _make_law(self, name: str, settings: ControllerSettings,
                   ready: bool = True) -> FlightLaw:
         """A law (its gains designed and checked); with ``ready`` its slow set-up (flight
-        plans, predicted leads) done too, else left to ``law.prepare()``."""
+        plans, predicted leads) done too (``setup``), else left to the caller."""
         if name not in LAW_CLASSES:
             raise ValueError(f'controller_type must be one of {list(LAWS)}, got {name!r}')
         law = LAW_CLASSES[name](self.p, settings, self.period)
         if ready:
-            law.prepare()
+            self.setup(law)
         return law
 
     # -- live changes -------------------------------------------------------------------
     def prepare(self, name: str, ready: bool = True, **changes: Any
                 ) -> tuple[ControllerSettings, FlightLaw]:
         """The settings and the law (with ``ready``, its slow set-up done; else the caller
-        runs ``law.prepare()``, e.g. off the control loop) of a swap to ``name`` and/or a
+        runs ``setup(law)``, e.g. off the control loop) of a swap to ``name`` and/or a
         change of settings, not yet in effect; ``ValueError`` if they cannot be built.
         A law used before with the same settings is resumed with what it learned; one
         rebuilt for new settings takes over what its predecessor learned where it can."""

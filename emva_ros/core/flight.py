@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -316,6 +316,7 @@ class FlightLaw:
     """Current demand of the catching coil during a flight."""
 
     name = 'base'
+    SETUP: tuple[str, ...] = ('supply_maps',)  # the attributes ``prepare`` fills
 
     def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
         self.p, self.s, self.period = p, s, period
@@ -342,6 +343,16 @@ class FlightLaw:
 
     def prepare(self) -> None:
         """Do any slow set-up now rather than in the first flight."""
+
+    def setup(self) -> dict[str, Any]:
+        """What ``prepare`` made (flight plans, predicted leads, supply maps; plain data),
+        so that it can be made elsewhere (another process) and handed over."""
+        return {name: getattr(self, name) for name in self.SETUP}
+
+    def take_setup(self, setup: dict[str, Any]) -> None:
+        """Take a set-up ``setup()`` gave for a law of these settings."""
+        for name in self.SETUP:
+            setattr(self, name, setup[name])
 
     def twin(self) -> 'FlightLaw':
         """A law of these settings that has learned nothing, sharing this one's slow set-up

@@ -165,6 +165,7 @@ class OpenLoopLaw(FlightLaw):
     """Uncontrolled baseline: a fixed catch current from ``catch_delay`` after release."""
 
     name = 'open_loop'
+    SETUP = ('flights', 'supply_maps')
 
     def prepare(self) -> None:
         """Fly both directions on the model once for the predicted leads, and at the
@@ -213,6 +214,7 @@ class PlanLaw(FlightLaw):
     finite or leaves a quarter of the flight window falls back (counted in ``resets``)."""
 
     path_domain = False  # feedback laws index the plan by position once moving
+    SETUP = ('plans', 'supply_maps')
 
     def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
         super().__init__(p, s, period)

@@ -27,6 +27,7 @@ from emva_ros.core.lockstep import ReferenceTrack
 from emva_ros.core.params import ConfigError
 from emva_ros.core.reference import ReferenceSample
 from emva_ros.core.settings import Spec
+from emva_ros.nodes import planner
 from emva_ros.wire import schema
 
 # Control-loop topics: reliable (lockstep must lose nothing), keep last 1000: a recorder in
@@ -336,4 +337,6 @@ def run(make_node: Callable[..., Node], args: list[str] | None = None) -> int:
                     del executor
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        finally:
+            planner.stop()  # a plan in progress is not waited for at exit
     return stop.exit_code

@@ -39,6 +39,7 @@ from emva_ros.core.sensors import SensorSettings
 from emva_ros.core.settings import Spec, field_names, from_values, specs
 from emva_ros.nodes.common import (EVENT_QOS, LATCHED_QOS, LOOP_QOS, ParamNode,
                                    PublisherPresence, json_msg, run)
+from emva_ros.nodes.planner import MODES, Planner
 from emva_ros.wire import schema
 from emva_ros.wire.cdr import Joints, JointStateEncoder
 
@@ -55,6 +56,9 @@ NODE_SPECS = (
          doc='control period (as the plant)'),
     CONTROLLER_TYPE,
     Spec('manual_open', False, doc='open command when no reference node runs'),
+    Spec('planner', 'process', choices=MODES, live=False,
+         doc="where the laws' flight plans are made: a worker process (the loop steps "
+         'on at its speed meanwhile), or a thread of this one'),
 )
 SETTINGS = field_names(ControllerSettings)  # parameter name -> settings field
 
@@ -67,6 +71,7 @@ class ControllerNode(ParamNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('controller', **kwargs)
+        self.planner = Planner(self.value('planner'), warn=self.get_logger().warning)
         self.ctl = self.make_controller(load_plant_params(self.value('config')))
         self.sensors = SensorSettings()  # their specification, as the plant announces it
         self.estimator: Observer | OracleEstimator = self.make_estimator()
@@ -103,7 +108,7 @@ class ControllerNode(ParamNode):
         try:
             return ValveController(model, from_values(ControllerSettings, self._values),
                                    self.value('controller_type'),
-                                   self.value('control_period'))
+                                   self.value('control_period'), setup=self.planner.prepare)
         except ValueError as exc:
             raise ConfigError(self.get_fully_qualified_name(), 'config',
                               f'{self.value("config")}: {exc}') from None
@@ -137,9 +142,10 @@ class ControllerNode(ParamNode):
         return None
 
     def apply(self, changes: dict[str, Any]) -> None:
-        """Checked values: the law's slow set-up (flight plans) runs in a thread, off the
-        control loop; the loop keeps answering with the present law and puts the new one
-        in effect at the first period after it is ready (``install_ready``)."""
+        """Checked values: the law's slow set-up (flight plans) is waited for in a thread,
+        off the control loop (and made by the ``planner``); the loop keeps answering with
+        the present law and puts the new one in effect at the first period after it is
+        ready (``install_ready``)."""
         if any(k.startswith('observer.') for k in changes):
             self.restart_estimator()
         prepared, self._next_law = self._next_law, None
@@ -153,10 +159,15 @@ class ControllerNode(ParamNode):
 
     def _prepare(self, prepared, started: float, changes: dict[str, Any],
                  previous: dict[str, Any]) -> None:
-        """(In a thread.) The law's set-up; the result for the loop to take. It shares
-        the interpreter with the loop, which steps on meanwhile, slower."""
+        """(In a thread.) The law's set-up; the result for the loop to take. A law resumed
+        is set up already; a new one's plans are made by the planner (with ``planner:
+        thread`` here, sharing the interpreter with the loop, which steps on slower)."""
+        law = prepared[1]
         try:
-            prepared[1].prepare()
+            if law in self.ctl.laws.values():
+                law.prepare()  # its plans are made: nothing to send away
+            else:
+                self.ctl.setup(law)
             error = None
         except ValueError as exc:
             error = str(exc)

@@ -34,6 +34,7 @@ from emva_ros.core.controller import CONTROLLER_TYPE
 from emva_ros.core.events import Totals
 from emva_ros.core.observer import SENSING
 from emva_ros.core.params import ConfigError
+from emva_ros.nodes import planner
 from emva_ros.stop import StopSignals
 from emva_ros.wire import schema
 
@@ -428,11 +429,14 @@ def main(argv: list[str] | None = None) -> int:
     # does not return to check a flag): run() stops, closes the bag, writes the summary
     with StopSignals(interrupt=True) as stop:
         try:
-            bench = Bench(settings, run_dir, args.quiet)
-        except ConfigError as exc:
-            print(f'error: {exc}', file=sys.stderr)
-            return 2
-        summary = bench.run(stop, args.wait)
+            try:
+                bench = Bench(settings, run_dir, args.quiet)
+            except ConfigError as exc:
+                print(f'error: {exc}', file=sys.stderr)
+                return 2
+            summary = bench.run(stop, args.wait)
+        finally:
+            planner.stop()  # the controller's plan worker: a set-up in progress is dropped
     if summary['error']:
         print(f'error: {summary["error"]}; bag: {summary["bag"]}', file=sys.stderr)
         return 3

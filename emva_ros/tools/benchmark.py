@@ -17,7 +17,10 @@
    rtol 1e-10) per period;
 5. the logger alone: messages/s recorded and messages lost, delivered one by one and in
    emva/batch messages of a millisecond's worth (40);
-6. peak memory of the bench process and its growth over a 10x longer run.
+6. peak memory of the bench process and its growth over a 10x longer run;
+7. a live change that re-plans (``hold_current``): the set-up's time and the loop's speed
+   meanwhile against its speed just before, with the plans made by the controller's
+   planner process (the default) and in a thread of the bench's process.
 
 Speed is only ever reported here, never asserted in tests (these machines are noisy).
 DDS stays on loopback with a domain of its own.
@@ -394,6 +397,7 @@ def run(quick: bool) -> dict:
     res['memory'] = memory(1 if quick else 5)
     res['compression'] = compression(1 if quick else 5)
     res['sweep'] = sweep_scaling(8 if quick else 40, 1 if quick else 5, 1 if quick else 3)
+    res['replan'] = replan(1 if quick else 3, 2.0 if quick else 5.0)
     return res
 
 
@@ -412,6 +416,90 @@ def topology_row(name: str, t: dict, all_: dict) -> tuple[str, str, str]:
             + ', '.join(f'{x:.2f}' for x in t['runs']) + ')',
             f"{t['real_time_factor'] / alone:.2f} of the loop alone; recorded "
             f"{t['recorded']} of {t['published']}")
+
+
+def _spin(executor, until, timeout: float) -> bool:
+    """Spin ``executor`` until ``until()`` (True) or ``timeout`` s of wall time (False)."""
+    end = time.monotonic() + timeout
+    while not until():
+        if time.monotonic() > end:
+            return False
+        executor.spin_once(timeout_sec=0.01)
+    return True
+
+
+def replan_once(planner: str, scale: float, window: float) -> dict:
+    """The in-process bench (PID), a live ``hold_current`` x ``scale`` (re-plans both
+    flights) after ``window`` s of running: the set-up's time, and the loop's steps/s
+    meanwhile against the ``window`` before it; the plans made by ``planner``."""
+    import psutil
+    import yaml
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from emva_ros.core.bench_config import node_parameters
+    from emva_ros.tools.bench import Bench, load_settings
+    folder = Path(tempfile.mkdtemp())
+    params = {n: {'ros__parameters': p} for n, p in node_parameters('nodes.yaml').items()}
+    params['controller']['ros__parameters']['planner'] = planner
+    (folder / 'nodes.yaml').write_text(yaml.safe_dump(params))
+    s = load_settings('bench.yaml')
+    s.update(cycles=100000, parameters=str(folder / 'nodes.yaml'),
+             logger=EVENTS_ONLY)
+    (folder / 'run').mkdir()
+    bench = Bench(s, folder / 'run', quiet=True)
+    try:
+        ctl, events = bench.nodes['controller'], []
+        ctl.create_subscription(String, 'emva/controller_events',
+                                lambda m: events.append(json.loads(m.data)), 10)
+        bench.plant.stop_at_cycle(100000)
+        _spin(bench.executor, lambda: bench.cycle() >= 1.0, 120)
+        t0, n0 = time.monotonic(), bench.plant.gate.steps
+        _spin(bench.executor, lambda: False, window)
+        t1, n1 = time.monotonic(), bench.plant.gate.steps
+        hold = ctl.ctl.settings.hold_current
+        ctl.set_parameters([Parameter('hold_current', value=hold * scale)])
+        applied = _spin(bench.executor, lambda: any(e['kind'] == 'applied' for e in events),
+                        300)
+        t2, n2 = time.monotonic(), bench.plant.gate.steps
+        workers = psutil.Process().children(recursive=True)
+        worker_mb = sum(w.memory_info().rss for w in workers) / 2**20
+    finally:
+        bench.shutdown()
+    before, during = (n1 - n0) / (t1 - t0), (n2 - n1) / (t2 - t1)
+    return {'applied': applied, 'set_up_s': t2 - t1, 'steps_per_s_before': before,
+            'steps_per_s_during': during, 'fraction': during / before,
+            'worker_mb': worker_mb}
+
+
+def replan(rounds: int, window: float) -> dict:
+    """``replan_once`` with the plans made in the planner's worker process (the default)
+    and in a thread of the bench's process, rounds alternating (each round a new
+    ``hold_current``, so that neither finds it planned); medians."""
+    from emva_ros.nodes import planner
+    runs: dict[str, list[dict]] = {'process': [], 'thread': []}
+    for k in range(rounds):
+        for mode in runs:
+            runs[mode].append(replan_once(mode, 1.08 + 0.02 * k, window))
+    planner.stop()
+    out = {}
+    for mode, rs in runs.items():
+        out[mode] = {key: median_high([r[key] for r in rs]) for key in
+                     ('set_up_s', 'steps_per_s_before', 'steps_per_s_during', 'fraction',
+                      'worker_mb')}
+        out[mode]['fraction_runs'] = [r['fraction'] for r in rs]
+        out[mode]['applied'] = all(r['applied'] for r in rs)
+    return out
+
+
+def replan_row(r: dict, mode: str) -> tuple[str, str, str]:
+    """A row of the table for a live re-plan with the plans made by ``mode``."""
+    m = r['replan'][mode]
+    return (f'live re-plan, plans in a {mode}', f"{m['set_up_s']:.1f} s, loop "
+            f"{m['steps_per_s_during']:.0f} steps/s", f"{m['fraction']:.2f} of its speed "
+            'before (runs ' + ', '.join(f'{x:.2f}' for x in m['fraction_runs']) + ')'
+            + (f"; worker {m['worker_mb']:.0f} MB" if mode == 'process' else '')
+            + ('' if m['applied'] else '; NOT APPLIED within 300 s'))
 
 
 def print_table(r: dict) -> None:
@@ -455,6 +543,7 @@ def print_table(r: dict) -> None:
          f"a point {sw['point_wall_s_2']:.3f} s"),
         ('study point vs bench run, same cycles', f"{sw['point_wall_s']:.2f} s vs "
          f"{sw['bench_wall_s']:.2f} s", f"a bench run costs {sw['bench_vs_point']:.1f} points"),
+        replan_row(r, 'process'), replan_row(r, 'thread'),
     ]
     print(f"{r['machine']}, {r['date']}")
     for name, value, ratio in rows:
