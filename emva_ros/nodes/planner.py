@@ -51,6 +51,17 @@ def _watch(parent: int) -> None:
             time.sleep(ORPHAN_POLL)
         os._exit(0)
     threading.Thread(target=watch, name='orphan_watch', daemon=True).start()
+    import emva_ros.core.laws  # noqa: F401 - what every set-up needs, loaded at the start
+
+
+def _started() -> None:
+    """(In the worker.) Nothing: the worker's start-up (its imports) is what was asked."""
+
+
+def start() -> None:
+    """Start the worker now, without waiting (its start-up, a couple of seconds of
+    imports, then overlaps with the caller's own)."""
+    _worker().submit(_started)
 
 
 def _worker() -> ProcessPoolExecutor:

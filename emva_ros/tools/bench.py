@@ -107,6 +107,8 @@ class Bench:
                                 **settings.get('logger', {}))
         for name, p in params.items():  # the plant publishes /clock; the others follow it
             p.setdefault('use_sim_time', name != 'plant')
+        if not self.external and params['controller'].get('planner', 'process') == 'process':
+            planner.start()  # its imports overlap with the nodes' start-up here
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         kinds = {'logger': LoggerNode, 'plant': PlantNode, 'reference': ReferenceNode,
