@@ -356,3 +356,30 @@ def test_the_envelope_splits_the_grids_failed_catches_by_what_can_be_caught(tmp_
          'events': 21}])
     rows = [line for line in envelope_lines(robust, envelope) if line.startswith('| lqr')]
     assert rows == ['| lqr | 3000 | 1 | 14/42 | 12 | 2 |']
+
+
+def test_the_summary_table_puts_each_law_on_the_nominal_actuator_beside_the_grid(tmp_path):
+    """docs/robustness.md's summary (quoted in docs/reproduction.md): per law and speed, the
+    nominal study's point beside the robustness grid's points, pooled over the actuators;
+    other speeds left out."""
+    from emva_ros.tools.reproduce import robustness_section
+    from emva_ros.tools.robustness import HEADLINE_FILE, headline_lines
+
+    def point(law, rpm, landing, failed):
+        return {'controller': law, 'rpm': rpm, 'landing_median_m_s': landing,
+                'landing_p95_m_s': landing, 'landing_max_m_s': landing,
+                'failed_catches': failed, 'events': 20, 'error': None}
+    for name, rows in (('nominal', [point('pid', 3000.0, 0.2, 0), point('pid', 600.0, 9, 9)]),
+                       ('robustness', [point('pid', 3000.0, 0.5, 1),
+                                       point('pid', 3000.0, 1.5, 3)])):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / 'points.jsonl').write_text(
+            ''.join(json.dumps({'point': i, **r}) + '\n' for i, r in enumerate(rows)))
+    table = [line for line in headline_lines(tmp_path) if line.startswith('| pid')]
+    assert [c.split(' | ')[:4] for c in table] == [
+        ['| pid', '3000', 'nominal actuator', '1'],
+        ['| pid', '3000', '101 actuators, +-40 N, supply 80 %', '2']]
+    assert ' | 0/20' in table[0] and ' | 4/40' in table[1] and '| 1.5 |' in table[1]
+    assert 'Not generated yet' in '\n'.join(robustness_section(tmp_path))
+    (tmp_path / HEADLINE_FILE).write_text('\n'.join(headline_lines(tmp_path)))
+    assert table[1] in robustness_section(tmp_path)

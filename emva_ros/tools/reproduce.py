@@ -359,6 +359,21 @@ def realistic_section(p, seeds: int) -> list[str]:
     return lines
 
 
+def robustness_section(out: Path) -> list[str]:
+    """Issue 13's summary table, as the robustness benchmark last wrote it beside its page
+    (``python -m emva_ros.tools.robustness``: about an hour on Dask, so not run here)."""
+    from emva_ros.tools.robustness import HEADLINE_FILE
+    lines = ['## The robustness benchmark: through the sensors, on actuators the model is not', '']
+    summary = out / HEADLINE_FILE
+    if not summary.exists():
+        return lines + [f'Not generated yet: `python -m emva_ros.tools.robustness --doc '
+                        f'{out}/robustness.md` writes {HEADLINE_FILE} beside its page.', '']
+    body = summary.read_text().splitlines()
+    body = body[1:] if body and body[0].startswith('## ') else body  # our own heading
+    return lines + [f'Quoted from {HEADLINE_FILE}, written by the benchmark with its page '
+                    '(robustness.md has every study, its date and machine).', *body, '']
+
+
 def figures_section() -> list[str]:
     figs = [('Fig 7-8', 'ideal and smooth lift requirement', 'reference profiles `ideal`, '
              '`smooth` (emva_ros/core/reference.py)'),
@@ -418,7 +433,7 @@ def main(argv: list[str] | None = None) -> int:
              'definitions, and a verdict.', '',
              *linear_section(p), *pid_rise_section(p), *transitions_section(p, args.cycles),
              *feedback_section(p), *open_loop_calibration_section(p), *rpm6000_section(p),
-             *realistic_section(p, args.seeds), *figures_section(),
+             *realistic_section(p, args.seeds), *robustness_section(out), *figures_section(),
              *errata_section()]
     (out / 'reproduction.md').write_text('\n'.join(lines) + '\n')
     print(out / 'reproduction.md')

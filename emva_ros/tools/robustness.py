@@ -21,7 +21,9 @@ first 30 drawn actuators) and pid_catch_guard.yaml (PID with and without its own
 ``hold.rebound``, nominal and 12 drawn actuators) and catch_floor.yaml (the closed loops
 with and without ``catch_floor`` on the factors' conditions); 20 warm-up cycles then 10 scored;
 resumes what a previous run left; writes each study's report and table under --out and
-the combined page to --doc. About an hour on a 2-core machine.
+the combined page to --doc, which opens with issue 13's summary (each law at 3000 and 6000
+rpm on the nominal actuator and on the robustness grid), also written beside it as
+robustness_summary.md for docs/reproduction.md to quote. About an hour on a 2-core machine.
 """
 from __future__ import annotations
 
@@ -43,6 +45,7 @@ STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'en
            'seating_factors.yaml', 'knowledge.yaml', 'catch_guard.yaml',
            'pid_catch_guard.yaml', 'rebound_hold.yaml', 'catch_floor.yaml')
 PAPER_GOAL = 0.23  # m/s, the seed paper's soft-landing goal
+HEADLINE_FILE = 'robustness_summary.md'  # beside the page; docs/reproduction.md quotes it
 
 
 def section(name: str, folder: Path) -> list[str]:
@@ -93,6 +96,36 @@ def envelope_lines(robust: Path, envelope: Path) -> list[str]:
     return lines + ['']
 
 
+HEADLINE_CASES = (('nominal', 'nominal actuator'),
+                  ('robustness', '101 actuators, +-40 N, supply 80 %'))
+HEADLINE_COLUMNS = ('controller', 'rpm', 'actuators', 'points', 'landing median',
+                    'landing p95', 'landing max', 'seating p95', '5-95 % p95 [ms]',
+                    'timing p95 [deg]', 'energy [J/cycle]', 'failed catches')
+
+
+def headline_lines(out: Path, rpms: tuple[float, ...] = (3000.0, 6000.0)) -> list[str]:
+    """Issue 13's summary table from the ``nominal`` and ``robustness`` study folders under
+    ``out``: each law at ``rpms`` on the nominal actuator and on the grid (drawn actuators,
+    an unmodelled valve force, supply sag), through the sensors, after 20 warm-up cycles."""
+    import pandas as pd
+    rows = []
+    for name, case in HEADLINE_CASES:
+        rows += [{**r, 'actuators': case} for r in Journal(out / name).rows().values()
+                 if r.get('rpm') in rpms]
+    if not rows:
+        return []
+    order = {case: i for i, (_, case) in enumerate(HEADLINE_CASES)}
+    g = group_summary(pd.DataFrame(rows), ['controller', 'rpm', 'actuators'])
+    g = g.sort_values(['controller', 'rpm', 'actuators'],
+                      key=lambda c: c.map(order) if c.name == 'actuators' else c)
+    return ['## Summary: each law on the nominal actuator and on the grid', '',
+            'From the `nominal` and `robustness` studies below, through the sensors (position '
+            'and coil currents, the observer), 10 scored cycles after 20 of warm-up (what '
+            '`learning` learns in). Speeds in m/s; the seed paper\'s goal is a landing at or '
+            f'below {PAPER_GOAL} m/s, the open loop the uncontrolled baseline.', '',
+            *markdown_table(g, [c for c in HEADLINE_COLUMNS if c in g]), '']
+
+
 def main(argv: list[str] | None = None) -> int:
     from emva_ros.tools.bench import isolate_dds
     ap = argparse.ArgumentParser(prog='robustness', description=__doc__.split('\n')[0])
@@ -115,23 +148,26 @@ def main(argv: list[str] | None = None) -> int:
              'its face the way the definition says. The seed paper\'s goal is a landing '
              f'at or below {PAPER_GOAL} m/s; the open loop is the uncontrolled baseline.', '']
     doc = Path(args.doc)
+    sections: list[str] = []
     for name in STUDIES:
         study = load_study(name)
         folder = Path(args.out) / study.name
         ran, total = run_study(study, folder, args.scheduler, args.workers)
         report = write_report(Journal(folder).rows(), study, folder)
         print(f'{study.name}: {ran} points run now of {total}; {report}')
-        lines += section(name, folder)
+        sections += section(name, folder)
         if name == 'envelope.yaml':
-            lines += envelope_lines(Path(args.out) / 'robustness', folder)
+            sections += envelope_lines(Path(args.out) / 'robustness', folder)
         hist = folder / 'histograms.png'
         if hist.exists():
             target = doc.parent / f'robustness_{study.name}.png'
             doc.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy(hist, target)
-            lines += [f'![{study.name}]({target.name})', '']
+            sections += [f'![{study.name}]({target.name})', '']
+    headline = headline_lines(Path(args.out))
     doc.parent.mkdir(parents=True, exist_ok=True)
-    doc.write_text('\n'.join(lines) + '\n')
+    doc.write_text('\n'.join(lines + headline + sections) + '\n')
+    (doc.parent / HEADLINE_FILE).write_text('\n'.join(headline) + '\n')
     print(f'written: {doc}')
     return 0
 
