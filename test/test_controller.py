@@ -629,11 +629,11 @@ def test_every_feedback_law_learns_its_release_advance_from_the_lead_error(paper
     armature still rebounding; the model's lead is a settled flight's. With a hold that
     pumps the rebound (``hold.rebound`` 0) the closings come 6-7 deg early through the
     sensors (median over cycles 8-16, nominal actuator) for every law. Taking a fifth of
-    each flight's lead error (the estimated 50 % crossing against the lead predicted at
-    the release) into the release advance (lead_learning) at least halves it (PID 6.5 ->
-    2.8, LQR 7.4 -> 1.2, learning 6.4 -> 1.6 deg), without a failed catch. The default
-    rebound hold leaves less to learn (PID 6.6 -> 2.3, LQR 2.3 -> 1.3, learning 5.2 -> 1.4
-    deg, measured): learning still takes it down. The error is measured against the
+    each flight's lead error (the estimated valve's 50 % crossing against the lead
+    predicted at the release) into the release advance (lead_learning) at least halves it
+    (PID 6.1 -> 1.8, LQR 5.4 -> 1.0, learning 5.5 -> 2.2 deg), without a failed catch.
+    With the default rebound hold (PID 6.9 -> 2.6, LQR 6.2 -> 2.0, learning 5.2 -> 2.7
+    deg, measured) learning still takes it down. The error is measured against the
     predicted lead, not the requested instant: the release falls on a control period
     (3.6 deg here), and the rounding learnt as well walked the release a period to and
     fro."""
@@ -659,19 +659,41 @@ def test_every_feedback_law_learns_its_release_advance_from_the_lead_error(paper
             assert median[0.2] < median[0.0], (hold, median)
 
 
+def test_a_flights_50_percent_crossing_is_the_estimated_valves(paper):
+    """What the release advance learns from: each timed flight's 50 % crossing as the
+    controller estimates it, from the observer's valve (the events score the valve's
+    lift). At 6000 rpm through the sensors, nominal actuator, it matches the true valve's
+    within 0.3 crank degrees on average (measured: openings -0.01, std 0.30; closings -0.04,
+    std 0.22). The
+    armature's crossing plus the plan's stem lag behind it, learnt from before, came
+    0.87 deg early on the closings (the valve ringing on its stem after the opening's
+    landing), and on 8 drawn actuators scattered more (openings std 1.4 deg against
+    0.9; measured offline)."""
+    import statistics
+    sim = bench(paper, 'pid', EngineSettings(rpm=6000.0))
+    trace = sim.run(cycles_duration(12, 6000.0))
+    flights = [f for _, f in trace.flights if f.t_event is not None]
+    gaps = {'opening': [], 'closing': []}
+    for e in trace.events:
+        if e.cycle >= 4 and e.t50 is not None:
+            f = min(flights, key=lambda f: abs(f.t_event - e.t50))
+            gaps[e.kind].append((f.t50 - e.t50) * 6.0 * 6000.0)  # crank degrees
+    for kind, deg in gaps.items():
+        assert len(deg) >= 6 and abs(statistics.mean(deg)) < 0.3, (kind, deg)
+        assert statistics.pstdev(deg) < 0.6, (kind, deg)
+
+
 def test_the_learnt_advance_is_a_map_over_engine_speed(paper):
     """A flight's lead error moves the advance at its engine speed by lead_learning of
     it, through the two breakpoints around that speed, and leaves the others."""
     from emva_ros.core.flight import Flight
     from emva_ros.core.laws import ADVANCE_RPM
     law = ValveController(paper, law='pid').law
-    plan = law.plan(-1)
-    lag = plan.lead - plan.time_at(law.x50)
     lead, error = 3.5e-3, -1.5e-4  # the closing's 50 % came 0.15 ms before predicted
 
     def fly(rpm):
         f = Flight(0.0, -1, t_event=lead, lead=lead, rpm=rpm, on_time=True, captured=True)
-        f.t50 = lead + error - lag
+        f.t50 = lead + error  # the estimated valve's 50 % crossing
         law.finish(f)
     fly(6000.0)
     assert law.advance_at(-1, 6000.0) == pytest.approx(0.2 * error)

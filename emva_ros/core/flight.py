@@ -71,7 +71,7 @@ class Flight:
     direction: int  # +1 opening, -1 closing
     t_event: float | None = None
     shift: float | None = None  # plan time offset found at motion start [s]
-    t50: float | None = None  # when the estimate crossed the model's 50 % lift
+    t50: float | None = None  # when the estimated valve crossed 50 % lift [s]
     landing: float | None = None  # estimated approach speed at contact [m/s]
     on_time: bool = False  # released at its advanced instant (not late, not by hand)
     captured: bool = False  # ended at the face (not abandoned at the timeout)

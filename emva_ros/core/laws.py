@@ -203,7 +203,7 @@ class PlanLaw(FlightLaw):
 
     Each direction's release advance [s] (added to the predicted lead: an engine ECU's
     adaptive dead time) is learnt from the flights: ``lead_learning`` of each on-time
-    flight's lead error, its 50 % crossing (estimated from the armature's) against the lead
+    flight's lead error, its 50 % crossing (the estimated valve's) against the lead
     the sequencer predicted at its release. It is a map over engine speed (``ADVANCE_RPM``,
     interpolated, as an ECU keys its adaptations by operating point): the lead error comes
     mostly from the rest between a landing and the next release, which the speed sets
@@ -219,7 +219,6 @@ class PlanLaw(FlightLaw):
     def __init__(self, p: PlantParams, s: ControllerSettings, period: float) -> None:
         super().__init__(p, s, period)
         self.plans: dict[tuple[int, bool], FlightPlan] = {}
-        self.x50 = self.model.x_at_lift(0.5)  # armature position of the model's 50 % lift
         self.forced_ramp_lead: float | None = None  # a twin flown by supply_map: this one
         # s: the learnt release advance at ADVANCE_RPM, per direction
         self.advance = {d: np.zeros(len(ADVANCE_RPM)) for d in (1, -1)}
@@ -273,13 +272,14 @@ class PlanLaw(FlightLaw):
         """Learn the release advance from the flight's lead error."""
         if not (flight.on_time and flight.t50 is not None):  # timed, with its lead
             return
-        # the valve crosses 50 % the plan's stem lag after the armature passes x50: the
-        # lead that came, against the one predicted at the release (not against the
-        # requested instant: the release falls on a control period, and learning what
-        # that rounding leaves only walks the release a period to and fro)
-        d, plan = flight.direction, self.plan(flight.direction)
-        lag = plan.lead - plan.time_at(self.x50)
-        step = self.s.lead_learning * (flight.t50 + lag - flight.t0 - flight.lead)
+        # the lead that came (the estimated valve's 50 % crossing: the armature's plus the
+        # plan's stem lag behind it came 0.02-0.03 ms early on the closings at 6000 rpm,
+        # the valve ringing on its stem at the release), against the one predicted at the
+        # release (not against the requested instant: the release falls on a control
+        # period, and learning what that rounding leaves only walks the release a period
+        # to and fro)
+        d = flight.direction
+        step = self.s.lead_learning * (flight.t50 - flight.t0 - flight.lead)
         w = hat_weights(flight.rpm)
         a = self.advance[d] + step * w / float(np.dot(w, w))  # the map at rpm moves by step
         if np.all(np.isfinite(a)) and np.all(np.abs(a) <= 0.25 * self.s.catch_timeout):
@@ -311,7 +311,7 @@ class PlanLaw(FlightLaw):
     def start(self, flight: Flight) -> None:
         self.x_start: float | None = None
         self.joined = False
-        self.last_sample: tuple[float, float] | None = None  # the estimate's (t, x_a)
+        self.last_sample: tuple[float, float] | None = None  # the estimate's (t, lift)
         self.ramp_lead: float | None = None  # s: from the flight's supply at the release
 
     def supply_ramp_lead(self, direction: int, supply: float) -> float:
@@ -345,12 +345,13 @@ class PlanLaw(FlightLaw):
         on_path = self.path_domain and flight.shift is not None
         tau = plan.time_at(m.x_a) if on_path else flight.tau(m.t)
         row = plan.row(tau)
-        if flight.t50 is None and d * (m.x_a - self.x50) >= 0.0:
-            # between the samples (the estimate's previous one before x50), as the events
+        lift = self.model.lift_of(m.x_v)  # the estimated valve's, as the events score it
+        if flight.t50 is None and d * (lift - 0.5) >= 0.0:
+            # between the samples (the estimate's previous one before 50 %), as the events
             # score the lift: the sample alone is up to a period late
-            t0, x0 = self.last_sample or (m.t, m.x_a)
-            flight.t50 = crossing(t0, d * (x0 - self.x50), m.t, d * (m.x_a - self.x50), 0.0)
-        self.last_sample = (m.t, m.x_a)
+            t0, l0 = self.last_sample or (m.t, lift)
+            flight.t50 = crossing(t0, d * (l0 - 0.5), m.t, d * (lift - 0.5), 0.0)
+        self.last_sample = (m.t, lift)
         if (plan.seated and flight.seat_tau is None
                 and d * (m.x_a - plan.seat_x) >= 0.0):  # passing the plan's seat
             flight.seat_tau, flight.seat_speed = flight.tau(m.t), d * m.v_a
