@@ -1,4 +1,4 @@
-"""The controllers' robustness benchmark: fifteen studies on Dask, one report.
+"""The controllers' robustness benchmark: sixteen studies on Dask, one report.
 
     python -m emva_ros.tools.robustness [--out DIR] [--doc docs/robustness.md]
                                         [--scheduler ADDR] [--workers N]
@@ -18,8 +18,10 @@ actuator as their model and/or the true state, for comparison), catch_guard.yaml
 and learning with and without ``catch_guard`` on the robustness grid's conditions, its
 first 30 drawn actuators) and pid_catch_guard.yaml (PID with and without its own,
 ``pid.catch_guard``, there), rebound_hold.yaml (every law with and without
-``hold.rebound``, nominal and 12 drawn actuators) and catch_floor.yaml (the closed loops
-with and without ``catch_floor`` on the factors' conditions); 20 warm-up cycles then 10 scored;
+``hold.rebound``, nominal and 12 drawn actuators), catch_floor.yaml (the closed loops
+with and without ``catch_floor`` on the factors' conditions) and release_subperiod.yaml
+(the plan laws released on the control tick or between ticks, nominal actuator, 3000-6000
+rpm, 6 sensor seeds); 20 warm-up cycles then 10 scored;
 resumes what a previous run left; writes each study's report and table under --out and
 the combined page to --doc, which opens with issue 13's summary (each law at 3000 and 6000
 rpm on the nominal actuator and on the robustness grid), also written beside it as
@@ -43,8 +45,10 @@ STUDIES = ('nominal.yaml', 'factors.yaml', 'spread.yaml', 'robustness.yaml', 'en
            'stem.yaml',
            'landing_goal.yaml', 'landing_goal_spread.yaml', 'seating.yaml',
            'seating_factors.yaml', 'knowledge.yaml', 'catch_guard.yaml',
-           'pid_catch_guard.yaml', 'rebound_hold.yaml', 'catch_floor.yaml')
+           'pid_catch_guard.yaml', 'rebound_hold.yaml', 'catch_floor.yaml',
+           'release_subperiod.yaml')
 PAPER_GOAL = 0.23  # m/s, the seed paper's soft-landing goal
+POOLED = ('actuator_seed', 'sensor.seed')  # grid names a section pools over
 HEADLINE_FILE = 'robustness_summary.md'  # beside the page; docs/reproduction.md quotes it
 
 
@@ -55,7 +59,7 @@ def section(name: str, folder: Path) -> list[str]:
     frame = table(rows, study)
     first = ('controller', 'rpm', 'fault.supply_scale', 'plant.loads.disturbance_force')
     by = [n for n in first if n in study.grid] + [
-        n for n in study.grid if n not in first and n != 'actuator_seed']  # seeds pooled
+        n for n in study.grid if n not in first and n not in POOLED]
     g = group_summary(frame, by)
     late = int(frame['timing_problem'].notna().sum())
     lines = [f'## {study.name}: {study.source.split("/")[-1]}', '',
