@@ -233,13 +233,14 @@ class ControllerSettings:
     # and holding flux after a fresh landing, which the model's settled flights lack)
     lead_learning: float = setting(0.2, '1', 0.0, 1.0, name='lead_learning',
                                    doc='plan laws (feedforward, PID, LQR, learning): '
-                                   'fraction of the last flight\'s lead error (its '
-                                   'estimated 50 % crossing against the lead predicted at '
-                                   'its release) taken into the release advance, a map '
-                                   'over engine speed (0: off)')
+                                   'fraction of the last flight\'s lead error (the '
+                                   'estimated valve\'s 50 % crossing against the lead '
+                                   'predicted at its release) taken into the release '
+                                   'advance, a map over engine speed (0: off)')
     # the coil drivers switch within a period (PWM): a release needs not wait for the next
-    # control period (+-1.8 crank deg at 6000 rpm). Opt-in: on 30 drawn actuators it
-    # failed more catches for PID and the plan alone (docs: README, timing)
+    # control period (+-1.8 crank deg at 6000 rpm). Opt-in: the plans and their catches
+    # are tuned with the release on a tick, and PID lands harder at 4500-5500 rpm with it
+    # (docs/robustness.md, release_subperiod; README, timing)
     release_subperiod: bool = setting(False, name='release_subperiod',
                                       doc='release at the timed instant within the control '
                                       'period (the holding coil held over the fraction '
