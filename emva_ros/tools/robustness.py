@@ -123,10 +123,13 @@ def headline_lines(out: Path, rpms: tuple[float, ...] = (3000.0, 6000.0)) -> lis
     g = g.sort_values(['controller', 'rpm', 'actuators'],
                       key=lambda c: c.map(order) if c.name == 'actuators' else c)
     return ['## Summary: each law on the nominal actuator and on the grid', '',
-            'From the `nominal` and `robustness` studies below, through the sensors (position '
-            'and coil currents, the observer), 10 scored cycles after 20 of warm-up (what '
-            '`learning` learns in). Speeds in m/s; the seed paper\'s goal is a landing at or '
-            f'below {PAPER_GOAL} m/s, the open loop the uncontrolled baseline.', '',
+            'From the `nominal` and `robustness` studies of docs/robustness.md, through the '
+            'sensors (position and coil currents, the observer), 10 scored cycles after 20 '
+            'of warm-up (what `learning` learns in). Speeds in m/s, each column over the '
+            'points as on the page (p95: of the points\' p95; timing: |error|, counting the '
+            'transitions that failed or flew too slowly for the event). The seed paper\'s '
+            f'goal is a landing at or below {PAPER_GOAL} m/s; the open loop is the '
+            'uncontrolled baseline.', '',
             *markdown_table(g, [c for c in HEADLINE_COLUMNS if c in g]), '']
 
 
