@@ -443,7 +443,7 @@ def test_the_plans_profiles_cannot_land_and_seat_softly_at_once(paper):
     softest seating (< 0.3 m/s) costs a landing of >= 0.85 m/s: after the seat the
     constant capture flux accelerates the armature over its last 0.9 mm. (The seated
     plans, plan_seating_goal, fly that part on a speed reference instead.) If this fails,
-    the model or the family changed: revisit the README's seating paragraph."""
+    the model or the family changed: revisit the seating paragraph of docs/results.md."""
     from emva_ros.core import plan
     from emva_ros.tools import seating
     s = plan.plan_settings(ValveController(paper, ControllerSettings(), law='pid').settings)

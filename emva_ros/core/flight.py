@@ -240,7 +240,7 @@ class ControllerSettings:
     # the coil drivers switch within a period (PWM): a release needs not wait for the next
     # control period (+-1.8 crank deg at 6000 rpm). Opt-in: the plans and their catches
     # are tuned with the release on a tick, and PID lands harder at 4500-5500 rpm with it
-    # (docs/robustness.md, release_subperiod; README, timing)
+    # (docs/robustness.md, release_subperiod; docs/results.md, timing)
     release_subperiod: bool = setting(False, name='release_subperiod',
                                       doc='release at the timed instant within the control '
                                       'period (the holding coil held over the fraction '
@@ -250,7 +250,7 @@ class ControllerSettings:
     # restores it over the remaining gap. Opt-in for LQR and learning: on the nominal
     # actuator at 6000 rpm it cost LQR 0.44 -> 0.51 m/s landing p95 and learning 0.28 ->
     # 0.46 m/s and a failed catch; on the robustness grid's conditions it left their
-    # failed catches within 5 of 620 (README, the catch_guard study)
+    # failed catches within 5 of 620 (docs/results.md, the catch_guard study)
     catch_guard: float = setting(0.0, '1', 0.0, 10.0, name='catch_guard',
                                  doc='LQR, learning: fraction of the kinetic energy '
                                  'missing against the plan at the armature\'s position '
@@ -280,7 +280,7 @@ class ControllerSettings:
     # -40, 0, +40 N on the valve) 15 -> 2 failed of 120, +40 N on the armature 3 -> 0 of 9;
     # PID and learning unchanged there; 30 drawn actuators and the grid's first 30 (+-40
     # N, 80 % supply, 3000 and 6000 rpm) within 2 failed catches and 0.01 m/s of landing
-    # p95 for every law; nominal 600-6000 rpm mixed within the noise (README, robustness)
+    # p95 for every law; nominal 600-6000 rpm mixed within the noise (docs/results.md)
     catch_floor: float = setting(0.8, '1', 0.0, 1.0, name='catch_floor',
                                  doc='PID, LQR, learning: within 0.5 mm of the face the '
                                  "feedback takes away at most (1 - this) of the plan's "
@@ -289,7 +289,7 @@ class ControllerSettings:
     # rebounds, the holding flux pulled it out weakly and back hard (re-contacts harder
     # than the landing). 0.85 by default: on the robustness grid (101 actuators, +-40 N,
     # supply 80 %) re-contact p95 30-55 % lower for every law, landings within 0.03 m/s,
-    # failed catches 5230 -> 5159 of about 21,000 (docs/robustness.md, README)
+    # failed catches 5230 -> 5159 of about 21,000 (docs/robustness.md, docs/results.md)
     hold_rebound: float = setting(0.85, '1', 0.0, 1.0, name='hold.rebound',
                                   doc='while a held armature rebounds off its face, keep '
                                   'the holding flux where it is, at least this fraction '

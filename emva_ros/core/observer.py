@@ -56,7 +56,7 @@ class ObserverSettings:
                                  doc='Kalman design: rate noise of the disturbance force')
     # 3e5 N: the design trusts the position reading (its velocity is the reading's
     # difference, about 0.05 m/s rms at the default sensor). A believable force (30 N, with
-    # force_noise 1e3) halves the estimate's errors but stalls LQR openings (README)
+    # force_noise 1e3) halves the estimate's errors but stalls LQR openings (docs/results.md)
     accel_noise: float = setting(3e5, 'N', 0.0, 1e7, name='observer.accel_noise',
                                  doc='Kalman design: unmodelled force on each mass per period')
     offset_time: float = setting(0.01, 's', 1e-4, 100.0, name='observer.offset_time',

@@ -428,7 +428,7 @@ def quick_profile(p: PlantParams, direction: int, settings: ControllerSettings,
     failed 8 to 11 catches of 21 through the sensors at 4500-6000 rpm (PID; LQR up to 2,
     learning 4-5). With the 5 N probe none of 21 for any law there, the opening lands
     6.8 ms after release (the coarse search's 7.6) and at 6000 rpm the default event is
-    1 deg short of the plans' flights instead of 30 (README: the quick plans)."""
+    1 deg short of the plans' flights instead of 30 (docs/results.md: the quick plans)."""
     goal, probe = settings.plan_landing_goal, settings.plan_quick_probe
     nf, nr = QUICK_SPAN
     flown = ((*_profile(p, direction, settings, period, f, r, soft), f, r)

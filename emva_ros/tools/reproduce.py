@@ -351,10 +351,11 @@ def realistic_section(p, seeds: int) -> list[str]:
               '1.6 mm by the preload) puts the seat contact 0.9 mm before the armature '
               'reaches its face, at the flight\'s speed (config/studies/stem.yaml: 0.4 m/s '
               'with a 2.5 MN/m stem). Closings planned for the seat too '
-              '(`plan_seating_goal`, opt-in) seat it at 0.06-0.11 m/s on the nominal '
-              'actuator through the sensors (PID, LQR; docs/robustness.md, seating), but '
-              'fail more catches on actuators the model does not match (README, "Soft '
-              'seating on the paper\'s stem"). This is the bench as a test stand is meant '
+              '(`plan_seating_goal` 0.2, opt-in) seat it at a median 0.07-0.09 m/s (p95 '
+              '0.11-0.17) on the nominal actuator through the sensors at 3000 rpm (PID, '
+              'LQR; docs/robustness.md, seating), but fail more catches on actuators the '
+              'model does not match (docs/results.md, "Soft seating on the paper\'s '
+              'stem"). This is the bench as a test stand is meant '
               'to show it.', '']
     return lines
 

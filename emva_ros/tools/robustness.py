@@ -25,7 +25,7 @@ rpm, 6 sensor seeds); 20 warm-up cycles then 10 scored;
 resumes what a previous run left; writes each study's report and table under --out and
 the combined page to --doc, which opens with issue 13's summary (each law at 3000 and 6000
 rpm on the nominal actuator and on the robustness grid), also written beside it as
-robustness_summary.md for docs/reproduction.md to quote. About an hour on a 2-core machine.
+robustness_summary.md for docs/reproduction.md to quote. About half an hour on a 2-core machine.
 """
 from __future__ import annotations
 
