@@ -48,6 +48,25 @@ def test_node_executables_stop_cleanly_on_sigint_and_sigterm(name, sig, tmp_path
     assert 'Traceback' not in err.decode()
 
 
+def _as_a_background_job() -> None:
+    """What a shell's ``cmd &`` (and nohup) leaves a child: SIGINT and SIGHUP ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+
+def test_a_node_started_as_a_background_job_still_stops_on_sigint(tmp_path, launch,
+                                                                    ros_context, executor):
+    """An inherited SIG_IGN does not make a node deaf: it installs its own handlers
+    (``StopSignals``), so SIGINT still stops it cleanly with 130 (a bare Python child
+    would ignore it: test_stop)."""
+    proc = launch([resolve('emva_ros', 'reference')], cwd=tmp_path,
+                  preexec_fn=_as_a_background_job)
+    wait_for_node('reference', proc, ros_context, executor)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 130, err.decode()
+
+
 def bench_recording(launch, tmp_path, *args) -> subprocess.Popen:
     """A long open-loop bench run in tmp_path/run, once its bag holds 200 kB."""
     import time
