@@ -362,7 +362,7 @@ def realistic_section(p, seeds: int) -> list[str]:
 
 def robustness_section(out: Path) -> list[str]:
     """Issue 13's summary table, as the robustness benchmark last wrote it beside its page
-    (``python -m emva_ros.tools.robustness``: about an hour on Dask, so not run here)."""
+    (``python -m emva_ros.tools.robustness``: half an hour on Dask, so not run here)."""
     from emva_ros.tools.robustness import HEADLINE_FILE
     lines = ['## The robustness benchmark: through the sensors, on actuators the model is not', '']
     summary = out / HEADLINE_FILE
