@@ -335,21 +335,22 @@ def test_mode_nodes_runs_the_ros_bench_and_scores_it_like_offline(tmp_path):
         rows['offline'][1]['landing_max_m_s'], rel=0.01)
 
 
+def journal(folder, rows):
+    """A study folder whose journal holds ``rows`` as its points (0, 1, ...)."""
+    folder.mkdir()
+    (folder / 'points.jsonl').write_text(
+        ''.join(json.dumps({'point': i, **r}) + '\n' for i, r in enumerate(rows)))
+    return folder
+
+
 def test_the_envelope_splits_the_grids_failed_catches_by_what_can_be_caught(tmp_path):
     """docs/robustness.md's envelope table: a law's failed catches at the points where the
     envelope's open loop also fails one are beyond the envelope, the rest within it."""
     from emva_ros.tools.robustness import envelope_lines
-
-    def journal(name, rows):
-        folder = tmp_path / name
-        folder.mkdir()
-        (folder / 'points.jsonl').write_text(
-            ''.join(json.dumps({'point': i, **r}) + '\n' for i, r in enumerate(rows)))
-        return folder
-    envelope = journal('envelope', [
+    envelope = journal(tmp_path / 'envelope', [
         {'rpm': 3000.0, 'actuator_seed': 0, 'failed_catches': 11, 'events': 21},
         {'rpm': 3000.0, 'actuator_seed': 1, 'failed_catches': 0, 'events': 21}])
-    robust = journal('robustness', [
+    robust = journal(tmp_path / 'robustness', [
         {'controller': 'lqr', 'rpm': 3000.0, 'actuator_seed': 0, 'failed_catches': 12,
          'events': 21},
         {'controller': 'lqr', 'rpm': 3000.0, 'actuator_seed': 1, 'failed_catches': 2,
@@ -372,9 +373,7 @@ def test_the_summary_table_puts_each_law_on_the_nominal_actuator_beside_the_grid
     for name, rows in (('nominal', [point('pid', 3000.0, 0.2, 0), point('pid', 600.0, 9, 9)]),
                        ('robustness', [point('pid', 3000.0, 0.5, 1),
                                        point('pid', 3000.0, 1.5, 3)])):
-        (tmp_path / name).mkdir()
-        (tmp_path / name / 'points.jsonl').write_text(
-            ''.join(json.dumps({'point': i, **r}) + '\n' for i, r in enumerate(rows)))
+        journal(tmp_path / name, rows)
     table = [line for line in headline_lines(tmp_path) if line.startswith('| pid')]
     assert [c.split(' | ')[:4] for c in table] == [
         ['| pid', '3000', 'nominal actuator', '1'],
