@@ -663,12 +663,11 @@ def test_a_flights_50_percent_crossing_is_the_estimated_valves(paper):
     """What the release advance learns from: each timed flight's 50 % crossing as the
     controller estimates it, from the observer's valve (the events score the valve's
     lift). At 6000 rpm through the sensors, nominal actuator, it matches the true valve's
-    within 0.3 crank degrees on average (measured: openings -0.01, std 0.30; closings -0.04,
-    std 0.22). The
-    armature's crossing plus the plan's stem lag behind it, learnt from before, came
-    0.87 deg early on the closings (the valve ringing on its stem after the opening's
-    landing), and on 8 drawn actuators scattered more (openings std 1.4 deg against
-    0.9; measured offline)."""
+    within 0.3 crank degrees on average (measured: openings -0.01, std 0.30; closings
+    -0.04, std 0.22). The armature's crossing plus the plan's stem lag behind it, learnt
+    from before, came 0.87 deg early on the closings (the valve ringing on its stem after
+    the opening's landing), and on 8 drawn actuators scattered more (openings std 1.4 deg
+    against 0.9; measured offline)."""
     import statistics
     sim = bench(paper, 'pid', EngineSettings(rpm=6000.0))
     trace = sim.run(cycles_duration(12, 6000.0))

@@ -311,7 +311,7 @@ class PlanLaw(FlightLaw):
     def start(self, flight: Flight) -> None:
         self.x_start: float | None = None
         self.joined = False
-        self.last_sample: tuple[float, float] | None = None  # the estimate's (t, lift)
+        self.last_sample: tuple[float, float] | None = None  # (t, lift) before t50
         self.ramp_lead: float | None = None  # s: from the flight's supply at the release
 
     def supply_ramp_lead(self, direction: int, supply: float) -> float:
@@ -345,13 +345,14 @@ class PlanLaw(FlightLaw):
         on_path = self.path_domain and flight.shift is not None
         tau = plan.time_at(m.x_a) if on_path else flight.tau(m.t)
         row = plan.row(tau)
-        lift = self.model.lift_of(m.x_v)  # the estimated valve's, as the events score it
-        if flight.t50 is None and d * (lift - 0.5) >= 0.0:
-            # between the samples (the estimate's previous one before 50 %), as the events
-            # score the lift: the sample alone is up to a period late
-            t0, l0 = self.last_sample or (m.t, lift)
-            flight.t50 = crossing(t0, d * (l0 - 0.5), m.t, d * (lift - 0.5), 0.0)
-        self.last_sample = (m.t, lift)
+        if flight.t50 is None:  # the estimated valve's lift, as the events score it
+            lift = self.model.lift_of(m.x_v)
+            if d * (lift - 0.5) >= 0.0:
+                # between the samples (the estimate's previous one before 50 %), as the
+                # events score the lift: the sample alone is up to a period late
+                t0, l0 = self.last_sample or (m.t, lift)
+                flight.t50 = crossing(t0, d * (l0 - 0.5), m.t, d * (lift - 0.5), 0.0)
+            self.last_sample = (m.t, lift)
         if (plan.seated and flight.seat_tau is None
                 and d * (m.x_a - plan.seat_x) >= 0.0):  # passing the plan's seat
             flight.seat_tau, flight.seat_speed = flight.tau(m.t), d * m.v_a
